@@ -1,0 +1,11 @@
+//! Boxes, rays, triangles and meshes: the shapes everything else is made of.
+
+mod aabb;
+mod mesh;
+mod ray;
+mod triangle;
+
+pub use aabb::Aabb;
+pub use mesh::TriangleMesh;
+pub use ray::Ray;
+pub use triangle::{intersect_triangle, is_degenerate, TriangleHit, WatertightRay};

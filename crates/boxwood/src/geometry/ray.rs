@@ -1,0 +1,193 @@
+//! Rays with the per-ray constants that box tests need.
+
+use glam::Vec3;
+
+use crate::Aabb;
+
+/// A ray `origin + t * direction` for `t` in `[t_min, t_max]`.
+///
+/// Construction precomputes the reciprocal direction and the direction's octant, so a slab test reads the
+/// near and far planes without branching. A direction component of `+0.0` or `-0.0` has a reciprocal of
+/// `+inf` or `-inf`: a slab the ray runs parallel to then gives `±inf` distances (outside it: miss; inside
+/// it: no constraint), and one whose plane holds the origin gives `0 * inf = NaN`, which the slab test's
+/// `min`/`max` ignore, so a ray lying in a box's face counts as inside that slab (boxes are closed).
+///
+/// ```
+/// use boxwood::{Aabb, Ray, Vec3};
+/// let ray = Ray::new(Vec3::new(0.5, 0.5, -1.0), Vec3::Z);
+/// let unit = Aabb::new(Vec3::ZERO, Vec3::ONE);
+/// let (t_near, t_far) = ray.intersect_aabb(&unit).unwrap();
+/// assert_eq!(t_near, 1.0);
+/// assert!((t_far - 2.0).abs() < 1e-6); // the far distance is widened by a few ulps, see `Ray::slab`
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub direction: Vec3,
+    pub t_min: f32,
+    pub t_max: f32,
+    /// `1 / direction` (`±inf` for zero components).
+    pub inv_direction: Vec3,
+    /// Per axis, 1 when the direction's sign bit is set (negative, including `-0.0`), else 0: the near plane
+    /// of a box on that axis is `max` when it is 1, `min` when it is 0.
+    pub octant: [usize; 3],
+}
+
+/// Slack on the far distance of a box, `1 + 2 * gamma(3)` (PBRT, Ize 2013): the rounding of the slab
+/// test can then never cull a box that a watertight triangle test would hit.
+const FAR_SLACK: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+
+impl Ray {
+    /// A ray over `[0, +inf]`.
+    pub fn new(origin: Vec3, direction: Vec3) -> Self {
+        Self::with_range(origin, direction, 0.0, f32::INFINITY)
+    }
+
+    /// A ray over `[t_min, t_max]`.
+    pub fn with_range(origin: Vec3, direction: Vec3, t_min: f32, t_max: f32) -> Self {
+        let inv_direction = direction.recip();
+        let octant = [
+            direction.x.is_sign_negative() as usize,
+            direction.y.is_sign_negative() as usize,
+            direction.z.is_sign_negative() as usize,
+        ];
+        Self {
+            origin,
+            direction,
+            t_min,
+            t_max,
+            inv_direction,
+            octant,
+        }
+    }
+
+    /// The point at distance parameter `t`.
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.direction * t
+    }
+
+    /// True when every query on this ray is well defined: finite origin, finite non-zero direction, and a
+    /// `t` range that is not NaN. Queries on other rays report a miss; batch front-ends reject them.
+    pub fn is_valid(&self) -> bool {
+        self.origin.is_finite()
+            && self.direction.is_finite()
+            && self.direction != Vec3::ZERO
+            && !self.t_min.is_nan()
+            && !self.t_max.is_nan()
+    }
+
+    /// Entry and exit distances of the ray through a box, clipped to `[t_min, t_max]`, or `None`.
+    /// The exit distance is conservative (see [`Ray::slab`]).
+    #[inline]
+    pub fn intersect_aabb(&self, b: &Aabb) -> Option<(f32, f32)> {
+        self.slab(&[b.min.to_array(), b.max.to_array()], self.t_max)
+    }
+
+    /// The slab test on bounds stored as `[min, max]`, culling at `t_far_limit` (the closest hit so far).
+    /// The exit distance is multiplied by `1 + 2 gamma(3)` so that rounding never culls a box that holds
+    /// a hit.
+    ///
+    /// Returns the clipped `(t_near, t_far)`. Only meaningful for a ray that [`Ray::is_valid`] accepts.
+    /// `f32::max`/`f32::min` return the non-NaN operand: that is what makes `0 * inf` mean "no constraint".
+    #[inline(always)]
+    pub fn slab(&self, bounds: &[[f32; 3]; 2], t_far_limit: f32) -> Option<(f32, f32)> {
+        let [ox, oy, oz] = self.octant;
+        let o = self.origin;
+        let inv = self.inv_direction;
+        let tx0 = (bounds[ox][0] - o.x) * inv.x;
+        let tx1 = (bounds[1 - ox][0] - o.x) * inv.x;
+        let ty0 = (bounds[oy][1] - o.y) * inv.y;
+        let ty1 = (bounds[1 - oy][1] - o.y) * inv.y;
+        let tz0 = (bounds[oz][2] - o.z) * inv.z;
+        let tz1 = (bounds[1 - oz][2] - o.z) * inv.z;
+        let t_near = tx0.max(ty0).max(tz0).max(self.t_min);
+        let t_far = (tx1.min(ty1).min(tz1) * FAR_SLACK).min(t_far_limit);
+        if t_near <= t_far {
+            Some((t_near, t_far))
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit() -> Aabb {
+        Aabb::new(Vec3::ZERO, Vec3::ONE)
+    }
+
+    #[test]
+    fn zero_and_negative_zero_components() {
+        for dz in [0.0f32, -0.0] {
+            // Parallel to the z planes, inside the z slab: hits.
+            let r = Ray::new(Vec3::new(-1.0, 0.5, 0.5), Vec3::new(1.0, 0.0, dz));
+            assert_eq!(r.intersect_aabb(&unit()).map(|t| t.0), Some(1.0), "dz={dz}");
+            // Parallel, outside the z slab: misses.
+            let r = Ray::new(Vec3::new(-1.0, 0.5, 1.5), Vec3::new(1.0, 0.0, dz));
+            assert_eq!(r.intersect_aabb(&unit()), None);
+            // Parallel and exactly on a z plane: the box is closed, so it hits.
+            for z in [0.0, 1.0] {
+                let r = Ray::new(Vec3::new(-1.0, 0.5, z), Vec3::new(1.0, 0.0, dz));
+                assert!(r.intersect_aabb(&unit()).is_some(), "z={z} dz={dz}");
+            }
+        }
+        assert_eq!(Ray::new(Vec3::ZERO, Vec3::new(1.0, -0.0, 0.0)).octant, [0, 1, 0]);
+    }
+
+    #[test]
+    fn axis_parallel_rays_all_directions() {
+        let b = unit();
+        let c = Vec3::splat(0.5);
+        for axis in 0..3 {
+            for sign in [1.0f32, -1.0] {
+                let mut d = Vec3::ZERO;
+                d[axis] = sign;
+                let r = Ray::new(c - d * 2.0, d);
+                let (t0, t1) = r.intersect_aabb(&b).expect("hit");
+                assert_eq!(t0, 1.5);
+                assert!((t1 - 2.5).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn origin_inside_box_starts_at_t_min() {
+        let r = Ray::new(Vec3::splat(0.5), Vec3::new(0.3, -0.2, 0.9).normalize());
+        let (t0, t1) = r.intersect_aabb(&unit()).unwrap();
+        assert_eq!(t0, 0.0);
+        assert!(t1 > 0.0);
+    }
+
+    #[test]
+    fn t_range_clips() {
+        let r = Ray::with_range(Vec3::new(0.5, 0.5, -1.0), Vec3::Z, 0.0, 0.5);
+        assert_eq!(r.intersect_aabb(&unit()), None);
+        let r = Ray::with_range(Vec3::new(0.5, 0.5, -1.0), Vec3::Z, 3.0, 10.0);
+        assert_eq!(r.intersect_aabb(&unit()), None);
+        let behind = Ray::new(Vec3::new(0.5, 0.5, 2.0), Vec3::Z);
+        assert_eq!(behind.intersect_aabb(&unit()), None);
+    }
+
+    #[test]
+    fn nan_and_zero_directions_are_invalid_and_miss() {
+        let nan = Ray::new(Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 1.0));
+        assert!(!nan.is_valid());
+        assert!(!Ray::with_range(Vec3::ZERO, Vec3::X, f32::NAN, 1.0).is_valid());
+        assert!(!Ray::new(Vec3::new(f32::INFINITY, 0.0, 0.0), Vec3::X).is_valid());
+        assert!(!Ray::new(Vec3::ZERO, Vec3::ZERO).is_valid());
+        assert!(Ray::new(Vec3::ZERO, Vec3::X).is_valid());
+    }
+
+    #[test]
+    fn huge_and_tiny_coordinates() {
+        let big = Aabb::new(Vec3::splat(1e30), Vec3::splat(2e30));
+        let r = Ray::new(Vec3::new(1.5e30, 1.5e30, 0.0), Vec3::Z);
+        let (t0, _) = r.intersect_aabb(&big).unwrap();
+        assert_eq!(t0, 1e30);
+        let tiny = Aabb::new(Vec3::splat(1e-30), Vec3::splat(2e-30));
+        let r = Ray::new(Vec3::new(1.5e-30, 1.5e-30, 0.0), Vec3::Z);
+        assert!(r.intersect_aabb(&tiny).is_some());
+    }
+}
