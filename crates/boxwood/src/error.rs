@@ -5,7 +5,9 @@
 pub enum Error {
     #[error("vertex {vertex} has a non-finite coordinate {position:?}")]
     NonFiniteVertex { vertex: usize, position: [f32; 3] },
-    #[error("triangle {triangle} uses vertex {index}, but the mesh has only {vertex_count} vertices")]
+    #[error(
+        "triangle {triangle} uses vertex {index}, but the mesh has only {vertex_count} vertices"
+    )]
     IndexOutOfRange {
         triangle: usize,
         index: u32,

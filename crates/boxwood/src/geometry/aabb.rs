@@ -92,8 +92,9 @@ impl Aabb {
         2.0 * self.half_area()
     }
 
+    /// The centre; halves before adding so that boxes near `f32::MAX` do not overflow.
     pub fn centroid(&self) -> Vec3 {
-        (self.min + self.max) * 0.5
+        self.min * 0.5 + self.max * 0.5
     }
 
     /// Index (0, 1, 2) of the longest side.

@@ -40,7 +40,9 @@ impl TriangleMesh {
             }
         }
         if n > u32::MAX as usize || indices.len() >= u32::MAX as usize {
-            return Err(Error::TooLarge { count: n.max(indices.len()) });
+            return Err(Error::TooLarge {
+                count: n.max(indices.len()),
+            });
         }
         Ok(Self { positions, indices })
     }
@@ -101,7 +103,8 @@ mod tests {
     #[test]
     fn rejects_non_finite_vertices() {
         for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
-            let e = TriangleMesh::new(vec![Vec3::ZERO, Vec3::new(0.0, bad, 0.0)], vec![]).unwrap_err();
+            let e =
+                TriangleMesh::new(vec![Vec3::ZERO, Vec3::new(0.0, bad, 0.0)], vec![]).unwrap_err();
             assert!(matches!(e, Error::NonFiniteVertex { vertex: 1, .. }), "{e}");
         }
     }

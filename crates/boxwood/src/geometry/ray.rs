@@ -133,7 +133,10 @@ mod tests {
                 assert!(r.intersect_aabb(&unit()).is_some(), "z={z} dz={dz}");
             }
         }
-        assert_eq!(Ray::new(Vec3::ZERO, Vec3::new(1.0, -0.0, 0.0)).octant, [0, 1, 0]);
+        assert_eq!(
+            Ray::new(Vec3::ZERO, Vec3::new(1.0, -0.0, 0.0)).octant,
+            [0, 1, 0]
+        );
     }
 
     #[test]

@@ -134,7 +134,12 @@ mod tests {
     use super::*;
 
     fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3]) -> Option<TriangleHit> {
-        intersect_triangle(&WatertightRay::new(&Ray::new(o, d)), tri, 0.0, f32::INFINITY)
+        intersect_triangle(
+            &WatertightRay::new(&Ray::new(o, d)),
+            tri,
+            0.0,
+            f32::INFINITY,
+        )
     }
 
     const TRI: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
@@ -174,7 +179,10 @@ mod tests {
             let s = i as f32 / 64.0;
             for d in [Vec3::Z, Vec3::new(0.1, -0.3, 1.0).normalize()] {
                 let p = Vec3::new(s, s, 0.0) - d * 3.0;
-                assert!(hit(p, d, t0).is_some() || hit(p, d, t1).is_some(), "leak at s={s}");
+                assert!(
+                    hit(p, d, t0).is_some() || hit(p, d, t1).is_some(),
+                    "leak at s={s}"
+                );
             }
         }
     }
@@ -216,7 +224,11 @@ mod tests {
                 c[q] = 2.0;
                 let o = -d * 5.0;
                 let h = hit(o, d, [a, b, c]).expect("hit");
-                assert!((h.t - 5.0).abs() < 1e-5, "axis {axis} sign {sign}: t={}", h.t);
+                assert!(
+                    (h.t - 5.0).abs() < 1e-5,
+                    "axis {axis} sign {sign}: t={}",
+                    h.t
+                );
             }
         }
     }

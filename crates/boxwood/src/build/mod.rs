@@ -1,0 +1,185 @@
+//! Builders: from primitive boxes (and centroids) to a [`Bvh`].
+//!
+//! Builders see nothing but boxes and centroids, so they serve triangles, custom primitives and instances
+//! alike. All of them share one top-down driver ([`top_down`]) that splits nodes in parallel and lays the
+//! tree out identically whatever the number of threads; each builder only decides how a node splits.
+
+mod binned_sah;
+mod median;
+mod partition;
+mod prim_ref;
+mod top_down;
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::Vec3;
+
+use crate::bvh::SahCost;
+use crate::{Aabb, Bvh, Error};
+
+/// Which algorithm splits the nodes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum BuilderKind {
+    /// Split at the middle of the centroid bounds' longest axis (count median when one side would be
+    /// empty). Fastest to build, slowest to trace.
+    Median,
+    /// Binned surface area heuristic (Wald 2007) with SAH leaf termination: the quality default.
+    #[default]
+    BinnedSah,
+}
+
+impl BuilderKind {
+    pub const ALL: [BuilderKind; 2] = [BuilderKind::Median, BuilderKind::BinnedSah];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BuilderKind::Median => "median",
+            BuilderKind::BinnedSah => "sah",
+        }
+    }
+}
+
+impl fmt::Display for BuilderKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for BuilderKind {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self, Error> {
+        match s {
+            "median" => Ok(BuilderKind::Median),
+            "sah" | "binned_sah" | "binned-sah" => Ok(BuilderKind::BinnedSah),
+            other => Err(Error::InvalidConfig(format!(
+                "unknown builder {other:?} (known: median, sah)"
+            ))),
+        }
+    }
+}
+
+/// How to build a tree.
+///
+/// ```
+/// use boxwood::{BuildConfig, BuilderKind};
+/// let fast = BuildConfig::new(BuilderKind::Median);
+/// let good = BuildConfig { bins: 32, ..BuildConfig::default() };
+/// assert_eq!(good.builder, BuilderKind::BinnedSah);
+/// assert!(fast.max_leaf_size <= good.max_leaf_size);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BuildConfig {
+    pub builder: BuilderKind,
+    /// Bins per axis for the binned SAH, 2 to 32.
+    pub bins: usize,
+    /// No leaf holds more primitives than this (1 to 255). The SAH may stop splitting earlier.
+    pub max_leaf_size: u32,
+    /// Depth guard: below this depth nodes split at the count median, which bounds the depth by
+    /// `max_depth + log2(primitives)` whatever the input.
+    pub max_depth: u32,
+    /// The constants the SAH weighs a split against a leaf with.
+    pub sah: SahCost,
+}
+
+impl Default for BuildConfig {
+    fn default() -> Self {
+        Self::new(BuilderKind::BinnedSah)
+    }
+}
+
+impl BuildConfig {
+    /// The defaults for a builder: 16 bins, leaves of at most 8 primitives for the SAH and 4 for the
+    /// median split (which has no cost to stop it earlier), depth guard at 64.
+    pub fn new(builder: BuilderKind) -> Self {
+        Self {
+            builder,
+            bins: 16,
+            max_leaf_size: match builder {
+                BuilderKind::Median => 4,
+                BuilderKind::BinnedSah => 8,
+            },
+            max_depth: 64,
+            sah: SahCost::default(),
+        }
+    }
+
+    fn check(&self) -> Result<(), Error> {
+        if !(2..=binned_sah::MAX_BINS).contains(&self.bins) {
+            return Err(Error::InvalidConfig(format!(
+                "bins must be 2 to {}, not {}",
+                binned_sah::MAX_BINS,
+                self.bins
+            )));
+        }
+        if !(1..=255).contains(&self.max_leaf_size) {
+            return Err(Error::InvalidConfig(format!(
+                "max_leaf_size must be 1 to 255, not {}",
+                self.max_leaf_size
+            )));
+        }
+        let costs = [self.sah.traversal, self.sah.intersection];
+        if costs.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
+            return Err(Error::InvalidConfig(format!(
+                "SAH costs must be positive and finite, not {:?}",
+                self.sah
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl Bvh {
+    /// Builds a tree over primitive boxes, with box centres as centroids.
+    ///
+    /// ```
+    /// use boxwood::{Aabb, BuildConfig, Bvh, Vec3};
+    /// let boxes = [Aabb::new(Vec3::ZERO, Vec3::ONE), Aabb::new(Vec3::splat(2.0), Vec3::splat(3.0))];
+    /// let bvh = Bvh::build(&boxes, &BuildConfig::default()).unwrap();
+    /// assert_eq!(bvh.primitive_count(), 2);
+    /// assert!(Bvh::build(&[Aabb::EMPTY], &BuildConfig::default()).is_err());
+    /// ```
+    pub fn build(boxes: &[Aabb], config: &BuildConfig) -> Result<Bvh, Error> {
+        let centroids: Vec<Vec3> = boxes.iter().map(Aabb::centroid).collect();
+        Self::build_with_centroids(boxes, &centroids, config)
+    }
+
+    /// Builds a tree over primitive boxes, splitting by the given centroids (one per box, inside it or
+    /// not: only their order along each axis matters).
+    pub fn build_with_centroids(
+        boxes: &[Aabb],
+        centroids: &[Vec3],
+        config: &BuildConfig,
+    ) -> Result<Bvh, Error> {
+        config.check()?;
+        if boxes.len() != centroids.len() {
+            return Err(Error::InvalidConfig(format!(
+                "{} boxes but {} centroids",
+                boxes.len(),
+                centroids.len()
+            )));
+        }
+        if boxes.len() >= u32::MAX as usize / 2 {
+            return Err(Error::TooLarge { count: boxes.len() });
+        }
+        if let Some(primitive) = (0..boxes.len())
+            .find(|&i| boxes[i].is_empty() || !boxes[i].is_finite() || !centroids[i].is_finite())
+        {
+            return Err(Error::InvalidPrimitiveBox {
+                primitive,
+                min: boxes[primitive].min.to_array(),
+                max: boxes[primitive].max.to_array(),
+            });
+        }
+        Ok(match config.builder {
+            BuilderKind::Median => top_down::build(&median::MedianSplit, boxes, centroids, config),
+            BuilderKind::BinnedSah => top_down::build(
+                &binned_sah::BinnedSah::new(config),
+                boxes,
+                centroids,
+                config,
+            ),
+        })
+    }
+}

@@ -1,0 +1,185 @@
+//! The top-down driver that every splitting builder shares.
+//!
+//! Node slots are assigned without coordination between threads: a subtree over `n` primitives has at
+//! most `2n - 2` descendants, so a node whose children hold `nl` and `nr` primitives puts its two children
+//! in the next two slots, the left subtree in the `2nl - 2` slots after them and the right subtree in the
+//! `2nr - 2` after those. Disjoint slices go to the two threads, the layout depends only on the splits,
+//! and one final depth-first pass closes the gaps that leaves with several primitives leave behind.
+
+use bytemuck::Zeroable;
+use glam::Vec3;
+
+use super::partition::{count_median, Partition};
+use super::prim_ref::{PrimRef, RunBounds};
+use super::BuildConfig;
+use crate::{parallel, Aabb, Bvh, Node};
+
+/// Below this many primitives a subtree is built by one thread: splitting work finer costs more than it
+/// gains.
+const PARALLEL_SUBTREE_MIN: usize = 4096;
+
+/// What a builder decides for one node.
+pub(crate) enum Decision {
+    Leaf,
+    Split(Partition),
+    /// The builder found no split (for instance all centroids coincide): the driver makes a leaf if the
+    /// node is small enough, and splits at the count median otherwise.
+    NoSplit,
+}
+
+/// A node about to be split.
+pub(crate) struct NodeInfo {
+    pub bounds: RunBounds,
+    pub depth: u32,
+}
+
+/// The one thing a builder provides: how to split a node's primitives (partitioning them in place).
+pub(crate) trait SplitRule: Sync {
+    fn split(&self, prims: &mut [PrimRef], node: &NodeInfo, config: &BuildConfig) -> Decision;
+}
+
+pub(crate) fn build<R: SplitRule>(
+    rule: &R,
+    boxes: &[Aabb],
+    centroids: &[Vec3],
+    config: &BuildConfig,
+) -> Bvh {
+    let n = boxes.len();
+    if n == 0 {
+        return Bvh::default();
+    }
+    let mut prims: Vec<PrimRef> = boxes
+        .iter()
+        .zip(centroids)
+        .enumerate()
+        .map(|(id, (b, c))| PrimRef {
+            min: b.min.into(),
+            max: b.max.into(),
+            centroid: *c,
+            id: id as u32,
+        })
+        .collect();
+    let root = NodeInfo {
+        bounds: run_bounds(&prims),
+        depth: 0,
+    };
+    let mut slots = vec![Node::zeroed(); 2 * n - 1];
+    let (root_slot, descendants) = slots.split_at_mut(1);
+    root_slot[0] = subtree(rule, config, &mut prims, 0, root, descendants, 1);
+    let (nodes, depth) = compact(&slots);
+    let prim_indices = prims.iter().map(|p| p.id).collect();
+    Bvh::from_parts_unchecked(nodes, prim_indices, depth)
+}
+
+fn run_bounds(prims: &[PrimRef]) -> RunBounds {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        prims
+            .par_chunks(1 << 14)
+            .map(RunBounds::of)
+            .reduce(|| RunBounds::EMPTY, |a, b| a.union(&b))
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        RunBounds::of(prims)
+    }
+}
+
+/// Builds the subtree over `prims` (which start at position `first` of the final order), writing its
+/// descendants into `slots` (global index `slot_base` onwards), and returns its root node.
+fn subtree<R: SplitRule>(
+    rule: &R,
+    config: &BuildConfig,
+    prims: &mut [PrimRef],
+    first: u32,
+    node: NodeInfo,
+    slots: &mut [Node],
+    slot_base: u32,
+) -> Node {
+    let n = prims.len();
+    let bounds = node.bounds.bounds();
+    let decision = if n == 1 {
+        Decision::Leaf
+    } else if node.depth >= config.max_depth {
+        Decision::NoSplit
+    } else {
+        rule.split(prims, &node, config)
+    };
+    let partition = match decision {
+        Decision::Leaf if n <= config.max_leaf_size as usize => {
+            return Node::leaf(&bounds, first, n as u32)
+        }
+        Decision::Split(p) => p,
+        Decision::Leaf | Decision::NoSplit => {
+            if n <= config.max_leaf_size as usize {
+                return Node::leaf(&bounds, first, n as u32);
+            }
+            count_median(prims, node.bounds.centroid_bounds().largest_axis())
+        }
+    };
+    let nl = partition.left_count;
+    let (left_prims, right_prims) = prims.split_at_mut(nl);
+    let (pair, descendants) = slots.split_at_mut(2);
+    let (left_slots, right_slots) = descendants.split_at_mut(2 * nl - 2);
+    let depth = node.depth + 1;
+    let left_info = NodeInfo {
+        bounds: partition.left,
+        depth,
+    };
+    let right_info = NodeInfo {
+        bounds: partition.right,
+        depth,
+    };
+    let right_first = first + nl as u32;
+    let left_base = slot_base + 2;
+    let right_base = slot_base + 2 * nl as u32;
+    let build_left = || {
+        subtree(
+            rule, config, left_prims, first, left_info, left_slots, left_base,
+        )
+    };
+    let build_right = || {
+        subtree(
+            rule,
+            config,
+            right_prims,
+            right_first,
+            right_info,
+            right_slots,
+            right_base,
+        )
+    };
+    let (left, right) = if n >= PARALLEL_SUBTREE_MIN {
+        parallel::join(build_left, build_right)
+    } else {
+        (build_left(), build_right())
+    };
+    pair[0] = left;
+    pair[1] = right;
+    Node::interior(&bounds, slot_base)
+}
+
+/// Renumbers the sparse slot array depth-first into a dense one; returns it and the tree depth.
+fn compact(slots: &[Node]) -> (Vec<Node>, u32) {
+    let leaves = slots.iter().filter(|n| n.is_leaf()).count();
+    let mut nodes = Vec::with_capacity(2 * leaves - 1);
+    nodes.push(slots[0]);
+    let mut stack = vec![(0usize, 0usize, 0u32)];
+    let mut depth = 0;
+    while let Some((slot, index, d)) = stack.pop() {
+        depth = depth.max(d);
+        let node = slots[slot];
+        if node.is_leaf() {
+            continue;
+        }
+        let children = node.first as usize;
+        let new_first = nodes.len();
+        nodes.push(slots[children]);
+        nodes.push(slots[children + 1]);
+        nodes[index].first = new_first as u32;
+        stack.push((children + 1, new_first + 1, d + 1));
+        stack.push((children, new_first, d + 1));
+    }
+    (nodes, depth)
+}

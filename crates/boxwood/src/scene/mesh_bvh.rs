@@ -1,0 +1,114 @@
+//! The triangle-mesh accelerator: a BVH with its triangles copied into BVH order.
+
+use glam::Vec3;
+
+use crate::geometry::{intersect_triangle, is_degenerate, WatertightRay};
+use crate::{BuildConfig, Bvh, Error, Ray, TriangleMesh};
+
+/// A ray hit on a triangle mesh: distance, barycentrics (`(1 - u - v) * v0 + u * v1 + v * v2`) and the
+/// triangle's index in the mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub u: f32,
+    pub v: f32,
+    pub prim: u32,
+}
+
+/// A triangle mesh ready for ray queries.
+///
+/// The triangles' corners are copied into BVH order, so a leaf reads one contiguous run of memory.
+/// Degenerate (zero-area) triangles keep their slot but their corners are stored as NaN, which the
+/// watertight test never hits: no test on the hot path.
+///
+/// ```
+/// use boxwood::{BuildConfig, MeshBvh, Ray, TriangleMesh, Vec3};
+/// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+/// let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
+/// let ray = Ray::new(Vec3::new(0.1, 0.1, 1.0), -Vec3::Z);
+/// assert_eq!(bvh.intersect(&ray).map(|h| h.prim), Some(0));
+/// assert!(bvh.occluded(&ray));
+/// ```
+#[derive(Clone, Debug)]
+pub struct MeshBvh {
+    bvh: Bvh,
+    triangles: Vec<[Vec3; 3]>,
+}
+
+impl MeshBvh {
+    /// Builds the BVH over the mesh's triangles.
+    pub fn new(mesh: &TriangleMesh, config: &BuildConfig) -> Result<Self, Error> {
+        let bvh = Bvh::build(&mesh.triangle_bounds(), config)?;
+        Ok(Self::from_bvh(mesh, bvh))
+    }
+
+    /// Wraps a BVH built over `mesh`'s triangle boxes by any builder.
+    ///
+    /// # Panics
+    /// When the BVH's primitive count differs from the mesh's triangle count.
+    pub fn from_bvh(mesh: &TriangleMesh, bvh: Bvh) -> Self {
+        assert_eq!(
+            bvh.primitive_count(),
+            mesh.triangle_count(),
+            "BVH built over another mesh"
+        );
+        let triangles = bvh
+            .prim_indices()
+            .iter()
+            .map(|&id| {
+                let tri = mesh.triangle(id as usize);
+                if is_degenerate(tri) {
+                    [Vec3::NAN; 3]
+                } else {
+                    tri
+                }
+            })
+            .collect();
+        Self { bvh, triangles }
+    }
+
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Bytes of the tree and the triangle copies.
+    pub fn bytes(&self) -> usize {
+        self.bvh.stats().bytes + std::mem::size_of_val(self.triangles.as_slice())
+    }
+
+    /// The closest hit within `[ray.t_min, ray.t_max]` (both faces count); `None` on a miss or an
+    /// invalid ray.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let wray = WatertightRay::new(ray);
+        let t_min = ray.t_min;
+        self.bvh
+            .closest_hit(ray, |slot: u32, id: u32, _: &Ray, t_max: f32| {
+                intersect_triangle(&wray, self.triangles[slot as usize], t_min, t_max).map(|h| {
+                    (
+                        h.t,
+                        Hit {
+                            t: h.t,
+                            u: h.u,
+                            v: h.v,
+                            prim: id,
+                        },
+                    )
+                })
+            })
+            .map(|(_, hit)| hit)
+    }
+
+    /// True when any triangle is hit within `[ray.t_min, ray.t_max]`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        let wray = WatertightRay::new(ray);
+        self.bvh.any_hit(ray, |slot, _, r| {
+            intersect_triangle(&wray, self.triangles[slot as usize], r.t_min, r.t_max).is_some()
+        })
+    }
+}
