@@ -183,12 +183,12 @@ fn exponential_boxes() -> Vec<Aabb> {
 fn find_every_box(bvh: &Bvh, boxes: &[Aabb]) {
     for (i, b) in boxes.iter().enumerate() {
         let ray = Ray::new(b.centroid() - Vec3::Z * 5.0, Vec3::Z);
-        let hit = bvh.closest_hit(&ray, |_, id, r: &Ray, t_max| {
-            let (t, _) = r.intersect_aabb(&boxes[id as usize])?;
+        let hit = bvh.closest_hit(&ray, |_, id, t_max| {
+            let (t, _) = ray.intersect_aabb(&boxes[id as usize])?;
             (t < t_max).then_some((t, id))
         });
         assert_eq!(hit.map(|h| h.1), Some(i as u32));
-        assert!(bvh.any_hit(&ray, |_, id, r| r
+        assert!(bvh.any_hit(&ray, |_, id| ray
             .intersect_aabb(&boxes[id as usize])
             .is_some()));
     }

@@ -6,15 +6,17 @@ use boxwood::{BuildConfig, BuilderKind, MeshBvh, Ray, TriangleMesh, Vec3};
 use common::{brute_closest, sphere, triangle_soup, Rng};
 
 fn configs() -> Vec<BuildConfig> {
-    let mut small_leaves = BuildConfig::default();
-    small_leaves.max_leaf_size = 1;
-    let mut few_bins = BuildConfig::default();
-    few_bins.bins = 2;
     vec![
         BuildConfig::new(BuilderKind::Median),
         BuildConfig::default(),
-        small_leaves,
-        few_bins,
+        BuildConfig {
+            max_leaf_size: 1,
+            ..Default::default()
+        },
+        BuildConfig {
+            bins: 2,
+            ..Default::default()
+        },
     ]
 }
 

@@ -16,19 +16,30 @@ pub use validate::Problem;
 /// (the number of edges from the root to the deepest leaf), which sizes the traversal stack.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    /// The nodes, stored from byte 32 of a 64-byte aligned buffer: siblings `(2k + 1, 2k + 2)` then
+    /// share one cache line, so a traversal step that tests both children touches one line, not two.
+    lines: Vec<CacheLine>,
+    node_count: usize,
     prim_indices: Vec<u32>,
     depth: u32,
+}
+
+/// Two nodes on one cache line.
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+struct CacheLine([Node; 2]);
+
+/// Copies nodes into cache-line storage, one padding node first.
+fn to_lines(nodes: &[Node]) -> Vec<CacheLine> {
+    let mut lines = vec![CacheLine([bytemuck::Zeroable::zeroed(); 2]); nodes.len().div_ceil(2) + 1];
+    bytemuck::cast_slice_mut::<CacheLine, Node>(&mut lines)[1..=nodes.len()].copy_from_slice(nodes);
+    lines
 }
 
 impl Bvh {
     /// Assembles a BVH from parts and checks it, returning every problem found.
     pub fn from_parts(nodes: Vec<Node>, prim_indices: Vec<u32>) -> Result<Self, Vec<Problem>> {
-        let mut bvh = Self {
-            nodes,
-            prim_indices,
-            depth: 0,
-        };
+        let mut bvh = Self::from_parts_unchecked(nodes, prim_indices, 0);
         bvh.validate()?;
         bvh.depth = bvh.measure_depth();
         Ok(bvh)
@@ -41,14 +52,17 @@ impl Bvh {
         depth: u32,
     ) -> Self {
         Self {
-            nodes,
+            lines: to_lines(&nodes),
+            node_count: nodes.len(),
             prim_indices,
             depth,
         }
     }
 
+    #[inline(always)]
     pub fn nodes(&self) -> &[Node] {
-        &self.nodes
+        let flat: &[Node] = bytemuck::cast_slice(&self.lines);
+        flat.get(1..=self.node_count).unwrap_or(&[])
     }
 
     /// `prim_indices()[k]` is the original index of the primitive in BVH position `k`; a leaf covers the
@@ -62,7 +76,7 @@ impl Bvh {
     }
 
     pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
+        self.node_count == 0
     }
 
     /// Edges from the root to the deepest leaf (0 for a single leaf or an empty tree).
@@ -72,13 +86,13 @@ impl Bvh {
 
     /// Depth by walking the tree; assumes a valid tree.
     fn measure_depth(&self) -> u32 {
-        if self.nodes.is_empty() {
+        if self.is_empty() {
             return 0;
         }
         let mut deepest = 0;
         let mut stack = vec![(0u32, 0u32)];
         while let Some((index, depth)) = stack.pop() {
-            let node = &self.nodes[index as usize];
+            let node = &self.nodes()[index as usize];
             deepest = deepest.max(depth);
             if !node.is_leaf() {
                 stack.push((node.first, depth + 1));

@@ -147,7 +147,7 @@ impl Bvh {
             problems: Vec::new(),
             dropped: 0,
         };
-        let (nodes, prims) = (&self.nodes, &self.prim_indices);
+        let (nodes, prims) = (self.nodes(), &self.prim_indices);
         if let Some(b) = boxes {
             if b.len() != prims.len() {
                 report.push(Problem::BoxCountMismatch {

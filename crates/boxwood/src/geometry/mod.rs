@@ -8,4 +8,6 @@ mod triangle;
 pub use aabb::Aabb;
 pub use mesh::TriangleMesh;
 pub use ray::Ray;
-pub use triangle::{intersect_triangle, is_degenerate, TriangleHit, WatertightRay};
+pub use triangle::{
+    intersect_triangle, intersect_triangle_along, is_degenerate, TriangleHit, WatertightRay,
+};

@@ -22,15 +22,21 @@ use crate::Aabb;
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// Set by the constructors; build a new ray rather than changing it.
     pub origin: Vec3,
+    /// Set by the constructors; build a new ray rather than changing it. Need not be unit length: `t`
+    /// is then in units of its length.
     pub direction: Vec3,
     pub t_min: f32,
     pub t_max: f32,
-    /// `1 / direction` (`±inf` for zero components).
-    pub inv_direction: Vec3,
-    /// Per axis, 1 when the direction's sign bit is set (negative, including `-0.0`), else 0: the near plane
-    /// of a box on that axis is `max` when it is 1, `min` when it is 0.
-    pub octant: [usize; 3],
+    inv_direction: Vec3,
+    /// `inv_direction * FAR_SLACK`, for the far planes.
+    inv_direction_far: Vec3,
+    /// Per axis, the index in a node's `[min.x, min.y, min.z, _, max.x, max.y, max.z, _]` of the near
+    /// plane (`min` for a non-negative direction, `max` for a negative one, `-0.0` included) and the far
+    /// plane.
+    near: [usize; 3],
+    far: [usize; 3],
 }
 
 /// Slack on the far distance of a box, `1 + 2 * gamma(3)` (PBRT, Ize 2013): the rounding of the slab
@@ -57,8 +63,29 @@ impl Ray {
             t_min,
             t_max,
             inv_direction,
-            octant,
+            inv_direction_far: inv_direction * FAR_SLACK,
+            near: [octant[0] * 4, 1 + octant[1] * 4, 2 + octant[2] * 4],
+            far: [
+                (1 - octant[0]) * 4,
+                1 + (1 - octant[1]) * 4,
+                2 + (1 - octant[2]) * 4,
+            ],
         }
+    }
+
+    /// `1 / direction`, `±inf` for zero components.
+    pub fn inv_direction(&self) -> Vec3 {
+        self.inv_direction
+    }
+
+    /// `1 / direction` widened by `1 + 2 gamma(3)`, for the far planes of boxes.
+    pub fn inv_direction_far(&self) -> Vec3 {
+        self.inv_direction_far
+    }
+
+    /// Per axis, 1 when the direction's sign bit is set (negative, including `-0.0`), else 0.
+    pub fn octant(&self) -> [usize; 3] {
+        self.near.map(|i| i / 4)
     }
 
     /// The point at distance parameter `t`.
@@ -80,33 +107,57 @@ impl Ray {
     /// The exit distance is conservative (see [`Ray::slab`]).
     #[inline]
     pub fn intersect_aabb(&self, b: &Aabb) -> Option<(f32, f32)> {
-        self.slab(&[b.min.to_array(), b.max.to_array()], self.t_max)
+        let [x0, y0, z0] = b.min.to_array();
+        let [x1, y1, z1] = b.max.to_array();
+        self.slab(&[x0, y0, z0, 0.0, x1, y1, z1, 0.0], self.t_max)
     }
 
-    /// The slab test on bounds stored as `[min, max]`, culling at `t_far_limit` (the closest hit so far).
-    /// The exit distance is multiplied by `1 + 2 gamma(3)` so that rounding never culls a box that holds
-    /// a hit.
+    /// The slab test on bounds laid out as `[min.x, min.y, min.z, _, max.x, max.y, max.z, _]` (the layout
+    /// of a BVH node), culling at `t_far_limit` (the closest hit so far).
     ///
-    /// Returns the clipped `(t_near, t_far)`. Only meaningful for a ray that [`Ray::is_valid`] accepts.
-    /// `f32::max`/`f32::min` return the non-NaN operand: that is what makes `0 * inf` mean "no constraint".
+    /// Returns the clipped `(t_near, t_far)`; only meaningful for a ray that [`Ray::is_valid`] accepts.
+    /// The exit distance is widened by `1 + 2 gamma(3)` so that rounding never culls a box that holds a
+    /// hit. A slab whose plane holds the origin of a ray parallel to it gives `0 * inf = NaN`, which
+    /// `max_num` and `min_num` drop: the ray counts as inside that slab.
     #[inline(always)]
-    pub fn slab(&self, bounds: &[[f32; 3]; 2], t_far_limit: f32) -> Option<(f32, f32)> {
-        let [ox, oy, oz] = self.octant;
+    pub fn slab(&self, b: &[f32; 8], t_far_limit: f32) -> Option<(f32, f32)> {
         let o = self.origin;
-        let inv = self.inv_direction;
-        let tx0 = (bounds[ox][0] - o.x) * inv.x;
-        let tx1 = (bounds[1 - ox][0] - o.x) * inv.x;
-        let ty0 = (bounds[oy][1] - o.y) * inv.y;
-        let ty1 = (bounds[1 - oy][1] - o.y) * inv.y;
-        let tz0 = (bounds[oz][2] - o.z) * inv.z;
-        let tz1 = (bounds[1 - oz][2] - o.z) * inv.z;
-        let t_near = tx0.max(ty0).max(tz0).max(self.t_min);
-        let t_far = (tx1.min(ty1).min(tz1) * FAR_SLACK).min(t_far_limit);
+        let (inv, inv_far) = (self.inv_direction, self.inv_direction_far);
+        let (n, f) = (self.near, self.far);
+        // `& 7` proves the indices in range, so no bounds checks are emitted.
+        let tx0 = (b[n[0] & 7] - o.x) * inv.x;
+        let ty0 = (b[n[1] & 7] - o.y) * inv.y;
+        let tz0 = (b[n[2] & 7] - o.z) * inv.z;
+        let tx1 = (b[f[0] & 7] - o.x) * inv_far.x;
+        let ty1 = (b[f[1] & 7] - o.y) * inv_far.y;
+        let tz1 = (b[f[2] & 7] - o.z) * inv_far.z;
+        let t_near = max_num(tx0, max_num(ty0, max_num(tz0, self.t_min)));
+        let t_far = min_num(tx1, min_num(ty1, min_num(tz1, t_far_limit)));
         if t_near <= t_far {
             Some((t_near, t_far))
         } else {
             None
         }
+    }
+}
+
+/// `max(a, b)` that returns `b` when `a` is NaN: one `maxss` instruction, unlike `f32::max`.
+#[inline(always)]
+pub(crate) fn max_num(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min(a, b)` that returns `b` when `a` is NaN: one `minss` instruction.
+#[inline(always)]
+pub(crate) fn min_num(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
     }
 }
 
@@ -134,7 +185,7 @@ mod tests {
             }
         }
         assert_eq!(
-            Ray::new(Vec3::ZERO, Vec3::new(1.0, -0.0, 0.0)).octant,
+            Ray::new(Vec3::ZERO, Vec3::new(1.0, -0.0, 0.0)).octant(),
             [0, 1, 0]
         );
     }

@@ -10,14 +10,15 @@ use glam::Vec3;
 
 use crate::Ray;
 
-/// A ray prepared for the watertight test: the axis permutation and shear constants.
+/// A ray prepared for the watertight test: its dominant axis and shear constants.
+///
+/// The paper swaps the two other axes when the dominant component is negative, to keep the winding;
+/// boxwood hits both faces, and the swap flips the signs of all three edge functions and of the
+/// determinant together, leaving `t`, `u` and `v` bit-for-bit the same, so it is left out.
 #[derive(Clone, Copy, Debug)]
 pub struct WatertightRay {
     pub origin: Vec3,
-    /// Axis indices: `kz` is the dominant direction axis, `kx`, `ky` the other two (swapped when the
-    /// dominant component is negative, to keep the triangle's winding).
-    pub kx: usize,
-    pub ky: usize,
+    /// The axis (0, 1, 2) along which the direction is largest in magnitude.
     pub kz: usize,
     pub sx: f32,
     pub sy: f32,
@@ -35,15 +36,9 @@ impl WatertightRay {
         } else {
             2
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
         Self {
             origin: ray.origin,
-            kx,
-            ky,
             kz,
             sx: d[kx] / d[kz],
             sy: d[ky] / d[kz],
@@ -65,30 +60,61 @@ pub struct TriangleHit {
 /// `(t_min, t_max)`; both faces count. Degenerate triangles (zero area) are never hit, and any NaN input
 /// gives a miss.
 ///
+/// Precision: `t` is the paper's barycentric average of the vertices' sheared depths. On triangles far
+/// larger than the distance of the hit (a 270-unit wall hit 1.5 units away) it is off by up to about
+/// 2e-4 relative; computing it again from the plane in f64 would fix that, but the refined distance of
+/// a grazing hit can then leave the triangle's box and make results depend on traversal order.
+///
 /// ```
 /// use boxwood::{intersect_triangle, Ray, Vec3, WatertightRay};
 /// let ray = Ray::new(Vec3::new(0.25, 0.25, -1.0), Vec3::Z);
-/// let hit = intersect_triangle(&WatertightRay::new(&ray), [Vec3::ZERO, Vec3::X, Vec3::Y], 0.0, f32::INFINITY)
+/// let hit = intersect_triangle(&WatertightRay::new(&ray), &[Vec3::ZERO, Vec3::X, Vec3::Y], 0.0, f32::INFINITY)
 ///     .expect("hit");
 /// assert_eq!((hit.t, hit.u, hit.v), (1.0, 0.25, 0.25));
 /// ```
 #[inline]
 pub fn intersect_triangle(
     ray: &WatertightRay,
-    [v0, v1, v2]: [Vec3; 3],
+    tri: &[Vec3; 3],
     t_min: f32,
     t_max: f32,
 ) -> Option<TriangleHit> {
-    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
-    let a = v0 - ray.origin;
-    let b = v1 - ray.origin;
-    let c = v2 - ray.origin;
-    let ax = a[kx] - ray.sx * a[kz];
-    let ay = a[ky] - ray.sy * a[kz];
-    let bx = b[kx] - ray.sx * b[kz];
-    let by = b[ky] - ray.sy * b[kz];
-    let cx = c[kx] - ray.sx * c[kz];
-    let cy = c[ky] - ray.sy * c[kz];
+    match ray.kz {
+        0 => intersect_triangle_along::<0>(ray, tri, t_min, t_max),
+        1 => intersect_triangle_along::<1>(ray, tri, t_min, t_max),
+        _ => intersect_triangle_along::<2>(ray, tri, t_min, t_max),
+    }
+}
+
+/// Component `K` of a vector (the dominant axis `kz` of the paper), resolved at compile time.
+#[inline(always)]
+fn axis_z<const K: usize>(v: Vec3) -> f32 {
+    match K {
+        0 => v.x,
+        1 => v.y,
+        _ => v.z,
+    }
+}
+
+/// [`intersect_triangle`] for a ray whose dominant axis is `KZ` (`ray.kz == KZ`): with the axes known
+/// at compile time the vertex permutation costs nothing. Traversal picks the instance once per ray.
+#[inline(always)]
+pub fn intersect_triangle_along<const KZ: usize>(
+    ray: &WatertightRay,
+    [v0, v1, v2]: &[Vec3; 3],
+    t_min: f32,
+    t_max: f32,
+) -> Option<TriangleHit> {
+    let a = *v0 - ray.origin;
+    let b = *v1 - ray.origin;
+    let c = *v2 - ray.origin;
+    let (az, bz, cz) = (axis_z::<KZ>(a), axis_z::<KZ>(b), axis_z::<KZ>(c));
+    let ax = axis_x::<KZ>(a) - ray.sx * az;
+    let ay = axis_y::<KZ>(a) - ray.sy * az;
+    let bx = axis_x::<KZ>(b) - ray.sx * bz;
+    let by = axis_y::<KZ>(b) - ray.sy * bz;
+    let cx = axis_x::<KZ>(c) - ray.sx * cz;
+    let cy = axis_y::<KZ>(c) - ray.sy * cz;
     let mut u = cx * by - cy * bx;
     let mut v = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
@@ -104,10 +130,7 @@ pub fn intersect_triangle(
     if det == 0.0 {
         return None;
     }
-    let az = ray.sz * a[kz];
-    let bz = ray.sz * b[kz];
-    let cz = ray.sz * c[kz];
-    let t_scaled = u * az + v * bz + w * cz;
+    let t_scaled = u * (ray.sz * az) + v * (ray.sz * bz) + w * (ray.sz * cz);
     let inv_det = 1.0 / det;
     let t = t_scaled * inv_det;
     // Written so that NaN fails the test.
@@ -119,6 +142,26 @@ pub fn intersect_triangle(
         u: v * inv_det,
         v: w * inv_det,
     })
+}
+
+/// The first of the two axes after `KZ` (`kx` of the paper).
+#[inline(always)]
+fn axis_x<const KZ: usize>(v: Vec3) -> f32 {
+    match KZ {
+        0 => v.y,
+        1 => v.z,
+        _ => v.x,
+    }
+}
+
+/// The second of the two axes after `KZ` (`ky`).
+#[inline(always)]
+fn axis_y<const KZ: usize>(v: Vec3) -> f32 {
+    match KZ {
+        0 => v.z,
+        1 => v.x,
+        _ => v.y,
+    }
 }
 
 /// True when the triangle has no area at `f64` precision (repeated or collinear vertices). Such triangles
@@ -136,7 +179,7 @@ mod tests {
     fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3]) -> Option<TriangleHit> {
         intersect_triangle(
             &WatertightRay::new(&Ray::new(o, d)),
-            tri,
+            &tri,
             0.0,
             f32::INFINITY,
         )
@@ -163,9 +206,9 @@ mod tests {
     #[test]
     fn t_limits_are_exclusive() {
         let r = WatertightRay::new(&Ray::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z));
-        assert!(intersect_triangle(&r, TRI, 0.0, 1.0).is_none());
-        assert!(intersect_triangle(&r, TRI, 1.0, 5.0).is_none());
-        assert!(intersect_triangle(&r, TRI, 0.999, 1.001).is_some());
+        assert!(intersect_triangle(&r, &TRI, 0.0, 1.0).is_none());
+        assert!(intersect_triangle(&r, &TRI, 1.0, 5.0).is_none());
+        assert!(intersect_triangle(&r, &TRI, 0.999, 1.001).is_some());
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Queries on a [`crate::Bvh`]: closest hit and any hit along a ray, for any kind of primitive.
 
+mod child_pair;
 mod ray;
 mod stack;
 
-pub use ray::{ClosestHit, PrimitiveIntersector};
+pub use ray::ClosestHit;

@@ -1,182 +1,142 @@
 //! Ray traversal: iterative, near child first, far children culled by the closest hit so far.
 
+use super::child_pair::{prefetch_children, PairRay};
 use super::stack::{Entry, TraversalStack};
 use crate::{Bvh, Node, Ray};
-
-/// The leaf test of a ray query: how one primitive meets a ray.
-///
-/// `slot` is the primitive's position in BVH order and `id` its original index (`bvh.prim_indices()[slot]`):
-/// a structure that stores its primitives in BVH order reads `slot`, one that keeps the caller's order
-/// reads `id`. Closures `FnMut(u32, u32, &Ray, f32) -> Option<(f32, H)>` implement it.
-///
-/// ```
-/// use boxwood::{query::PrimitiveIntersector, Aabb, BuildConfig, Bvh, Ray, Vec3};
-/// // Spheres as custom primitives.
-/// let centres = [Vec3::new(0.0, 0.0, 5.0), Vec3::new(0.0, 0.0, 10.0)];
-/// let boxes: Vec<Aabb> = centres.iter().map(|&c| Aabb::new(c - 1.0, c + 1.0)).collect();
-/// let bvh = Bvh::build(&boxes, &BuildConfig::default()).unwrap();
-/// let sphere = |_slot: u32, id: u32, ray: &Ray, t_max: f32| {
-///     let oc = ray.origin - centres[id as usize];
-///     let b = oc.dot(ray.direction);
-///     let disc = b * b - (oc.length_squared() - 1.0);
-///     let t = -b - disc.max(0.0).sqrt();
-///     (disc >= 0.0 && t > ray.t_min && t < t_max).then_some((t, id))
-/// };
-/// let hit = bvh.closest_hit(&Ray::new(Vec3::ZERO, Vec3::Z), sphere);
-/// assert_eq!(hit, Some((4.0, 0)));
-/// ```
-pub trait PrimitiveIntersector {
-    type Hit;
-    /// The hit of primitive `slot`/`id` with `ray` at a distance below `t_max`, if any.
-    fn intersect(&mut self, slot: u32, id: u32, ray: &Ray, t_max: f32) -> Option<(f32, Self::Hit)>;
-}
-
-impl<H, F: FnMut(u32, u32, &Ray, f32) -> Option<(f32, H)>> PrimitiveIntersector for F {
-    type Hit = H;
-    #[inline(always)]
-    fn intersect(&mut self, slot: u32, id: u32, ray: &Ray, t_max: f32) -> Option<(f32, H)> {
-        self(slot, id, ray, t_max)
-    }
-}
 
 /// The closest hit: its distance and what the intersector reported.
 pub type ClosestHit<H> = Option<(f32, H)>;
 
+/// Entry distance of the ray into a node's box, if it enters before `t_max`.
 #[inline(always)]
 fn slab(ray: &Ray, node: &Node, t_max: f32) -> Option<f32> {
-    ray.slab(&[node.min, node.max], t_max)
+    ray.slab(bytemuck::cast_ref(node), t_max)
         .map(|(t_near, _)| t_near)
 }
 
 impl Bvh {
     /// The closest hit along the ray within `[ray.t_min, ray.t_max]`. An invalid ray (see
     /// [`Ray::is_valid`]) and an empty tree give `None`.
+    ///
+    /// `intersect(slot, id, t_max)` is the leaf test, for any kind of primitive: it returns the distance
+    /// and whatever it wants reported of a hit on one primitive closer than `t_max`. `slot` is the
+    /// primitive's position in BVH order and `id` its original index (`prim_indices()[slot]`): a structure
+    /// that keeps its primitives in BVH order reads `slot`, one that keeps the caller's order reads `id`.
+    ///
+    /// ```
+    /// use boxwood::{Aabb, BuildConfig, Bvh, Ray, Vec3};
+    /// // Unit spheres as custom primitives.
+    /// let centres = [Vec3::new(0.0, 0.0, 5.0), Vec3::new(0.0, 0.0, 10.0)];
+    /// let boxes: Vec<Aabb> = centres.iter().map(|&c| Aabb::new(c - 1.0, c + 1.0)).collect();
+    /// let bvh = Bvh::build(&boxes, &BuildConfig::default()).unwrap();
+    /// let ray = Ray::new(Vec3::ZERO, Vec3::Z);
+    /// let hit = bvh.closest_hit(&ray, |_slot, id, t_max| {
+    ///     let oc = ray.origin - centres[id as usize];
+    ///     let b = oc.dot(ray.direction);
+    ///     let disc = b * b - (oc.length_squared() - 1.0);
+    ///     let t = -b - disc.max(0.0).sqrt();
+    ///     (disc >= 0.0 && t > ray.t_min && t < t_max).then_some((t, id))
+    /// });
+    /// assert_eq!(hit, Some((4.0, 0)));
+    /// ```
     #[inline]
-    pub fn closest_hit<P: PrimitiveIntersector>(
+    pub fn closest_hit<H>(
         &self,
         ray: &Ray,
-        mut prims: P,
-    ) -> ClosestHit<P::Hit> {
+        mut intersect: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
+    ) -> ClosestHit<H> {
+        let mut best = None;
+        let mut t_max = ray.t_max;
+        self.traverse(ray, |slot, id| {
+            if let Some((t, hit)) = intersect(slot, id, t_max) {
+                t_max = t;
+                best = Some((t, hit));
+            }
+            (false, t_max)
+        });
+        best
+    }
+
+    /// True when anything is hit within `[ray.t_min, ray.t_max]`; stops at the first hit found.
+    /// `hits(slot, id)` tests one primitive over the ray's whole range (see [`Bvh::closest_hit`]).
+    #[inline]
+    pub fn any_hit(&self, ray: &Ray, mut hits: impl FnMut(u32, u32) -> bool) -> bool {
+        let t_max = ray.t_max;
+        let mut found = false;
+        self.traverse(ray, |slot, id| {
+            found = hits(slot, id);
+            (found, t_max)
+        });
+        found
+    }
+
+    /// The one ray traversal: near child first, entries farther than the current limit culled when
+    /// popped. `leaf(slot, id)` returns whether to stop and the (possibly shrunk) distance limit.
+    ///
+    /// The inner step is written to avoid unpredictable branches: child order is a conditional move and
+    /// the far child's push always writes and advances the stack by whether both children were hit.
+    #[inline(always)]
+    fn traverse(&self, ray: &Ray, mut leaf: impl FnMut(u32, u32) -> (bool, f32)) {
         let nodes = self.nodes();
         let ids = self.prim_indices();
         if nodes.is_empty() || !ray.is_valid() {
-            return None;
+            return;
         }
         let mut t_max = ray.t_max;
-        let mut best = None;
-        let t_root = slab(ray, &nodes[0], t_max)?;
+        let Some(t_root) = slab(ray, &nodes[0], t_max) else {
+            return;
+        };
+        let pair_ray = PairRay::new(ray);
         let mut stack = TraversalStack::new(self.depth());
         let mut current = Entry {
             node: 0,
             t_near: t_root,
         };
         loop {
-            if current.t_near <= t_max {
-                let node = &nodes[current.node as usize];
-                if node.is_leaf() {
-                    for slot in node.first..node.first + node.count {
-                        if let Some((t, hit)) =
-                            prims.intersect(slot, ids[slot as usize], ray, t_max)
-                        {
-                            t_max = t;
-                            best = Some((t, hit));
-                        }
-                    }
-                } else {
-                    let left = node.first;
-                    let right = left + 1;
-                    let tl = slab(ray, &nodes[left as usize], t_max);
-                    let tr = slab(ray, &nodes[right as usize], t_max);
-                    match (tl, tr) {
-                        (Some(a), Some(b)) => {
-                            let (near, far) = if a <= b {
-                                ((left, a), (right, b))
-                            } else {
-                                ((right, b), (left, a))
-                            };
-                            stack.push(Entry {
-                                node: far.0,
-                                t_near: far.1,
-                            });
-                            current = Entry {
-                                node: near.0,
-                                t_near: near.1,
-                            };
-                            continue;
-                        }
-                        (Some(a), None) => {
-                            current = Entry {
-                                node: left,
-                                t_near: a,
-                            };
-                            continue;
-                        }
-                        (None, Some(b)) => {
-                            current = Entry {
-                                node: right,
-                                t_near: b,
-                            };
-                            continue;
-                        }
-                        (None, None) => {}
-                    }
-                }
-            }
-            match stack.pop() {
-                Some(e) => current = e,
-                None => return best,
-            }
-        }
-    }
-
-    /// True when anything is hit within `[ray.t_min, ray.t_max]`; stops at the first hit found.
-    /// `hits(slot, id, ray)` tests one primitive over the ray's whole range.
-    #[inline]
-    pub fn any_hit(&self, ray: &Ray, mut hits: impl FnMut(u32, u32, &Ray) -> bool) -> bool {
-        let nodes = self.nodes();
-        let ids = self.prim_indices();
-        if nodes.is_empty() || !ray.is_valid() || slab(ray, &nodes[0], ray.t_max).is_none() {
-            return false;
-        }
-        let mut stack = TraversalStack::new(self.depth());
-        let mut current = 0u32;
-        loop {
-            let node = &nodes[current as usize];
+            let node = &nodes[current.node as usize];
             if node.is_leaf() {
                 for slot in node.first..node.first + node.count {
-                    if hits(slot, ids[slot as usize], ray) {
-                        return true;
+                    let (stop, limit) = leaf(slot, ids[slot as usize]);
+                    if stop {
+                        return;
                     }
+                    t_max = limit;
                 }
             } else {
                 let left = node.first;
-                let right = left + 1;
-                let tl = slab(ray, &nodes[left as usize], ray.t_max);
-                let tr = slab(ray, &nodes[right as usize], ray.t_max);
-                match (tl, tr) {
-                    (Some(a), Some(b)) => {
-                        let (near, far) = if a <= b { (left, right) } else { (right, left) };
-                        stack.push(Entry {
+                let pair = &nodes[left as usize..left as usize + 2];
+                let (tl, tr) = pair_ray.test(pair, t_max);
+                if tl < f32::INFINITY || tr < f32::INFINITY {
+                    prefetch_children(nodes, &pair[0]);
+                    prefetch_children(nodes, &pair[1]);
+                    let right_first = tr < tl;
+                    let (near, far) = if right_first {
+                        (left + 1, left)
+                    } else {
+                        (left, left + 1)
+                    };
+                    let (t_near, t_far) = if right_first { (tr, tl) } else { (tl, tr) };
+                    stack.push_if(
+                        Entry {
                             node: far,
-                            t_near: 0.0,
-                        });
-                        current = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        current = left;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        current = right;
-                        continue;
-                    }
-                    (None, None) => {}
+                            t_near: t_far,
+                        },
+                        t_far < f32::INFINITY,
+                    );
+                    current = Entry { node: near, t_near };
+                    continue;
                 }
             }
-            match stack.pop() {
-                Some(e) => current = e.node,
-                None => return false,
+            // Pop the next entry the ray can still reach before the closest hit so far.
+            loop {
+                match stack.pop() {
+                    Some(e) if e.t_near <= t_max => {
+                        current = e;
+                        break;
+                    }
+                    Some(_) => {}
+                    None => return,
+                }
             }
         }
     }

@@ -12,6 +12,9 @@ pub(crate) struct Entry {
 
 /// A fixed-capacity stack sized from the tree depth, so a push can never overflow and no tree is too
 /// deep: trees deeper than [`INLINE_CAPACITY`] get a heap buffer of their depth.
+///
+/// Near-first traversal pushes at most one entry per level, so `depth` entries suffice; the buffer holds
+/// `depth + 1` so that [`TraversalStack::push_if`] can always write.
 pub(crate) struct TraversalStack {
     inline: [Entry; INLINE_CAPACITY],
     heap: Vec<Entry>,
@@ -21,7 +24,7 @@ pub(crate) struct TraversalStack {
 impl TraversalStack {
     #[inline(always)]
     pub fn new(depth: u32) -> Self {
-        let needed = depth as usize + 1;
+        let needed = depth as usize + 2;
         Self {
             inline: [Entry::default(); INLINE_CAPACITY],
             heap: if needed > INLINE_CAPACITY {
@@ -42,11 +45,13 @@ impl TraversalStack {
         }
     }
 
+    /// Pushes `e` when `keep` holds, without a branch: the entry is always written (there is room for
+    /// one more than the tree depth) and the length grows by `keep`.
     #[inline(always)]
-    pub fn push(&mut self, e: Entry) {
+    pub fn push_if(&mut self, e: Entry, keep: bool) {
         let len = self.len;
         self.buffer()[len] = e;
-        self.len += 1;
+        self.len += keep as usize;
     }
 
     #[inline(always)]

@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 
-use crate::geometry::{intersect_triangle, is_degenerate, WatertightRay};
+use crate::geometry::{intersect_triangle_along, is_degenerate, WatertightRay};
 use crate::{BuildConfig, Bvh, Error, Ray, TriangleMesh};
 
 /// A ray hit on a triangle mesh: distance, barycentrics (`(1 - u - v) * v0 + u * v1 + v * v2`) and the
@@ -85,30 +85,53 @@ impl MeshBvh {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let wray = WatertightRay::new(ray);
-        let t_min = ray.t_min;
-        self.bvh
-            .closest_hit(ray, |slot: u32, id: u32, _: &Ray, t_max: f32| {
-                intersect_triangle(&wray, self.triangles[slot as usize], t_min, t_max).map(|h| {
-                    (
-                        h.t,
-                        Hit {
-                            t: h.t,
-                            u: h.u,
-                            v: h.v,
-                            prim: id,
-                        },
-                    )
-                })
-            })
-            .map(|(_, hit)| hit)
+        match wray.kz {
+            0 => self.intersect_along::<0>(ray, &wray),
+            1 => self.intersect_along::<1>(ray, &wray),
+            _ => self.intersect_along::<2>(ray, &wray),
+        }
     }
 
     /// True when any triangle is hit within `[ray.t_min, ray.t_max]`.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let wray = WatertightRay::new(ray);
-        self.bvh.any_hit(ray, |slot, _, r| {
-            intersect_triangle(&wray, self.triangles[slot as usize], r.t_min, r.t_max).is_some()
+        match wray.kz {
+            0 => self.occluded_along::<0>(ray, &wray),
+            1 => self.occluded_along::<1>(ray, &wray),
+            _ => self.occluded_along::<2>(ray, &wray),
+        }
+    }
+
+    /// Traversal with the triangle test specialised for the ray's dominant axis.
+    #[inline(always)]
+    fn intersect_along<const KZ: usize>(&self, ray: &Ray, wray: &WatertightRay) -> Option<Hit> {
+        let t_min = ray.t_min;
+        self.bvh
+            .closest_hit(ray, |slot, id, t_max| {
+                let h = intersect_triangle_along::<KZ>(
+                    wray,
+                    &self.triangles[slot as usize],
+                    t_min,
+                    t_max,
+                )?;
+                let hit = Hit {
+                    t: h.t,
+                    u: h.u,
+                    v: h.v,
+                    prim: id,
+                };
+                Some((h.t, hit))
+            })
+            .map(|(_, hit)| hit)
+    }
+
+    #[inline(always)]
+    fn occluded_along<const KZ: usize>(&self, ray: &Ray, wray: &WatertightRay) -> bool {
+        let (t_min, t_max) = (ray.t_min, ray.t_max);
+        self.bvh.any_hit(ray, |slot, _| {
+            intersect_triangle_along::<KZ>(wray, &self.triangles[slot as usize], t_min, t_max)
+                .is_some()
         })
     }
 }

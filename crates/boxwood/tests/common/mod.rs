@@ -17,7 +17,7 @@ pub fn brute_closest(mesh: &TriangleMesh, ray: &Ray) -> Option<(f32, u32)> {
             continue;
         }
         let t_max = best.map_or(ray.t_max, |b| b.0);
-        if let Some(h) = intersect_triangle(&w, tri, ray.t_min, t_max) {
+        if let Some(h) = intersect_triangle(&w, &tri, ray.t_min, t_max) {
             best = Some((h.t, i as u32));
         }
     }

@@ -1,0 +1,219 @@
+//! `boxwood bench`: the SPEC workload (build, primary closest, incoherent closest and occlusion, with one
+//! thread and with all), as a table or as JSON lines.
+
+use anyhow::Result;
+use boxwood::BuilderKind;
+use boxwood_spec::RaySet;
+use serde_json::json;
+
+use crate::harness::{self, Query, TraceRun};
+use crate::json::{round, TraceRecord};
+use crate::{mesh_source, progress};
+
+/// The SPEC's standard meshes, smallest first; shared ones are skipped when absent.
+const DEFAULT_MESHES: [&str; 4] = ["bunny", "crytek_sponza", "dragon", "blobs"];
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Meshes (files, `blobs`, `spot`, or shared mesh names). Default: bunny, crytek_sponza, dragon (when
+    /// the shared data is there) and blobs.
+    pub meshes: Vec<String>,
+    /// Builders to compare (repeat or separate with commas). Default: all.
+    #[arg(long, value_delimiter = ',')]
+    pub builder: Vec<BuilderKind>,
+    /// Threads of the multi-threaded runs (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Timed builds and timed trace passes, after one warm-up each; medians are reported.
+    #[arg(long, default_value_t = 3)]
+    pub passes: usize,
+    /// One JSON object per result line instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The three traced workloads of the SPEC.
+const WORKLOADS: [(RaySet, Query); 3] = [
+    (RaySet::Primary, Query::Closest),
+    (RaySet::Incoherent, Query::Closest),
+    (RaySet::Incoherent, Query::Occlusion),
+];
+
+struct Row {
+    mesh: String,
+    builder: BuilderKind,
+    triangles: usize,
+    build_ms: [f64; 2],
+    sah: f64,
+    nodes: usize,
+    depth: u32,
+    bytes_per_tri: f64,
+    /// Per workload: Mrays/s with one thread and with all, hits, mean t.
+    traces: Vec<([f64; 2], usize, f64)>,
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let meshes = selected_meshes(&args.meshes);
+    let builders = if args.builder.is_empty() {
+        BuilderKind::ALL.to_vec()
+    } else {
+        args.builder.clone()
+    };
+    let pools = [harness::pool(1)?, harness::pool(args.threads)?];
+    let all_threads = pools[1].current_num_threads();
+    let mut rows = Vec::new();
+    for name in &meshes {
+        let spin = progress::spinner(format!("loading {name}"));
+        let named = mesh_source::load(name)?;
+        spin.set_message(format!("{name}: generating rays"));
+        let primary = boxwood_spec::generate(RaySet::Primary, &named.mesh)?;
+        let incoherent = boxwood_spec::generate(RaySet::Incoherent, &named.mesh)?;
+        spin.finish_and_clear();
+        for &builder in &builders {
+            let bar = progress::bar(8, format!("{name} {builder}"));
+            let (bvh, build_1) = harness::build(&named.mesh, builder, args.passes, &pools[0])?;
+            bar.inc(1);
+            let (_, build_n) = harness::build(&named.mesh, builder, args.passes, &pools[1])?;
+            bar.inc(1);
+            let stats = bvh.bvh().stats();
+            let mut traces = Vec::new();
+            for (set, query) in WORKLOADS {
+                let rays = if set == RaySet::Primary {
+                    &primary
+                } else {
+                    &incoherent
+                };
+                let runs: Vec<TraceRun> = pools
+                    .iter()
+                    .map(|pool| {
+                        let run = harness::trace(&bvh, rays, query, args.passes, pool);
+                        bar.inc(1);
+                        run
+                    })
+                    .collect();
+                if args.json {
+                    for (run, pool) in runs.iter().zip(&pools) {
+                        let record = TraceRecord {
+                            mesh: &named.name,
+                            builder: builder.name(),
+                            triangles: named.mesh.triangle_count(),
+                            build_ms: if pool.current_num_threads() == 1 {
+                                build_1.median_ms
+                            } else {
+                                build_n.median_ms
+                            },
+                            set: set.name(),
+                            query,
+                            threads: pool.current_num_threads(),
+                            run,
+                        };
+                        let mut v = record.to_json();
+                        v["sah_cost"] = json!(round(stats.sah_cost));
+                        v["nodes"] = json!(stats.nodes);
+                        v["bytes_per_triangle"] =
+                            json!(round(bvh.bytes() as f64 / stats.primitives.max(1) as f64));
+                        println!("{v}");
+                    }
+                }
+                traces.push((
+                    [runs[0].mrays_per_s(), runs[1].mrays_per_s()],
+                    runs[1].hits.hit_count(),
+                    runs[1].mean_t(),
+                ));
+            }
+            bar.finish_and_clear();
+            rows.push(Row {
+                mesh: named.name.clone(),
+                builder,
+                triangles: named.mesh.triangle_count(),
+                build_ms: [build_1.median_ms, build_n.median_ms],
+                sah: stats.sah_cost,
+                nodes: stats.nodes,
+                depth: stats.depth,
+                bytes_per_tri: bvh.bytes() as f64 / stats.primitives.max(1) as f64,
+                traces,
+            });
+        }
+    }
+    if !args.json {
+        print_tables(&rows, all_threads);
+    }
+    Ok(())
+}
+
+/// The meshes asked for, or the default set less the shared meshes that are absent.
+fn selected_meshes(asked: &[String]) -> Vec<String> {
+    if !asked.is_empty() {
+        return asked.to_vec();
+    }
+    DEFAULT_MESHES
+        .iter()
+        .filter(|name| {
+            let present = **name == "blobs" || mesh_source::shared_mesh_path(name).is_file();
+            if !present {
+                eprintln!(
+                    "skipping {name}: {} not found (set BOXWOOD_SHARED)",
+                    mesh_source::shared_mesh_path(name).display()
+                );
+            }
+            present
+        })
+        .map(|s| s.to_string())
+        .collect()
+}
+
+fn print_tables(rows: &[Row], threads: usize) {
+    println!("Build (median of timed builds; SAH cost with traversal 1, triangle 1)");
+    println!(
+        "{:<16} {:<7} {:>10} {:>10} {:>10} {:>9} {:>8} {:>10} {:>6} {:>8}",
+        "mesh",
+        "builder",
+        "triangles",
+        "ms 1T",
+        format!("ms {threads}T"),
+        "Mtris/s",
+        "SAH",
+        "nodes",
+        "depth",
+        "B/tri"
+    );
+    for r in rows {
+        println!(
+            "{:<16} {:<7} {:>10} {:>10.1} {:>10.1} {:>9.2} {:>8.2} {:>10} {:>6} {:>8.1}",
+            r.mesh,
+            r.builder.name(),
+            r.triangles,
+            r.build_ms[0],
+            r.build_ms[1],
+            r.triangles as f64 / (r.build_ms[1] * 1e3),
+            r.sah,
+            r.nodes,
+            r.depth,
+            r.bytes_per_tri
+        );
+    }
+    println!();
+    println!("Trace (Mrays/s, median pass; hits and mean t of the closest-hit sets)");
+    println!(
+        "{:<16} {:<7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10}",
+        "mesh",
+        "builder",
+        "prim 1T",
+        format!("prim {threads}T"),
+        "inc 1T",
+        format!("inc {threads}T"),
+        "occ 1T",
+        format!("occ {threads}T"),
+        "prim hits",
+        "prim t",
+        "inc hits",
+        "inc t"
+    );
+    for r in rows {
+        let [p, i, o] = [&r.traces[0], &r.traces[1], &r.traces[2]];
+        println!(
+            "{:<16} {:<7} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10} {:>10.4} {:>10} {:>10.4}",
+            r.mesh, r.builder.name(), p.0[0], p.0[1], i.0[0], i.0[1], o.0[0], o.0[1], p.1, p.2, i.1, i.2
+        );
+    }
+}

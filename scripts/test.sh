@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Every test of the project: formatting, lints, the Rust suites, and the Python cross-checks
+# (the SPEC workload against an independent NumPy implementation, hit agreement with Embree).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# The venv first: the Rust cross-check of the SPEC workload runs its NumPy reference.
+bash scripts/setup_venv.sh >/dev/null
+export BOXWOOD_PYTHON="$PWD/.venv/bin/python"
+
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets -- -D warnings
+cargo test --workspace
+cargo build --release -p boxwood-cli
+
+.venv/bin/python -m pytest -q scripts/tests
