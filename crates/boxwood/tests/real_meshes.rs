@@ -13,7 +13,10 @@ const MESHES: [&str; 4] = ["spot", "kitchen", "sponza_dabrovic", "bunny"];
 fn load(name: &str) -> Option<TriangleMesh> {
     let path = shared_dir().join(format!("data/meshes/tri/{name}.ply.gz"));
     if !path.is_file() {
-        eprintln!("skipping {name}: {} not found (set BOXWOOD_SHARED)", path.display());
+        eprintln!(
+            "skipping {name}: {} not found (set BOXWOOD_SHARED)",
+            path.display()
+        );
         return None;
     }
     Some(boxwood_io::load(&path).unwrap_or_else(|e| panic!("{e}")))
@@ -33,13 +36,16 @@ fn real_meshes_match_brute_force() {
             .collect();
         // Rays aimed at vertices, through the shared edges and vertices of the surface.
         for _ in 0..100 {
-            let v = mesh.positions()[mesh.indices()[rng.next_u64() as usize % mesh.triangle_count()][0] as usize];
+            let v = mesh.positions()
+                [mesh.indices()[rng.next_u64() as usize % mesh.triangle_count()][0] as usize];
             let o = bounds.min + (bounds.max - bounds.min) * rng.vec3(0.0, 1.0);
             rays.push(Ray::new(o, (v - o).normalize()));
         }
         for builder in BuilderKind::ALL {
             let bvh = MeshBvh::new(&mesh, &BuildConfig::new(builder)).unwrap();
-            bvh.bvh().validate_with_boxes(&mesh.triangle_bounds()).unwrap();
+            bvh.bvh()
+                .validate_with_boxes(&mesh.triangle_bounds())
+                .unwrap();
             for (i, ray) in rays.iter().enumerate() {
                 let expected = brute_closest(&mesh, ray);
                 let got = bvh.intersect(ray);
@@ -48,7 +54,12 @@ fn real_meshes_match_brute_force() {
                 if let (Some(h), Some((t, _))) = (got, expected) {
                     // The reported triangle really is hit at the reported distance...
                     let w = boxwood::WatertightRay::new(ray);
-                    let again = boxwood::intersect_triangle(&w, &mesh.triangle(h.prim as usize), 0.0, f32::INFINITY);
+                    let again = boxwood::intersect_triangle(
+                        &w,
+                        &mesh.triangle(h.prim as usize),
+                        0.0,
+                        f32::INFINITY,
+                    );
                     assert_eq!(again.map(|a| a.t), Some(h.t), "{context}");
                     // ... and no triangle is closer, up to the precision of the triangle test's distance
                     // (about 1e-4 relative on large triangles; see `intersect_triangle`): a box culled
@@ -65,7 +76,9 @@ fn real_meshes_match_brute_force() {
 fn crossings(mesh: &TriangleMesh, ray: &Ray) -> usize {
     let w = boxwood::WatertightRay::new(ray);
     (0..mesh.triangle_count())
-        .filter(|&i| boxwood::intersect_triangle(&w, &mesh.triangle(i), 0.0, f32::INFINITY).is_some())
+        .filter(|&i| {
+            boxwood::intersect_triangle(&w, &mesh.triangle(i), 0.0, f32::INFINITY).is_some()
+        })
         .count()
 }
 
@@ -80,15 +93,22 @@ fn closed_mesh_has_no_leaks_from_inside() {
         .map(|_| bounds.min + (bounds.max - bounds.min) * rng.vec3(0.2, 0.8))
         .find(|&p| {
             // Odd crossings along three directions: inside.
-            [boxwood::Vec3::X, boxwood::Vec3::Y, boxwood::Vec3::new(0.3, 0.5, 0.8).normalize()]
-                .iter()
-                .all(|&d| crossings(&mesh, &Ray::new(p, d)) % 2 == 1)
+            [
+                boxwood::Vec3::X,
+                boxwood::Vec3::Y,
+                boxwood::Vec3::new(0.3, 0.5, 0.8).normalize(),
+            ]
+            .iter()
+            .all(|&d| crossings(&mesh, &Ray::new(p, d)) % 2 == 1)
         })
         .expect("a point inside spot");
     let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
     for (i, v) in mesh.positions().iter().enumerate() {
         let ray = Ray::new(inside, (*v - inside).normalize());
-        assert!(bvh.intersect(&ray).is_some(), "leak towards vertex {i} from {inside}");
+        assert!(
+            bvh.intersect(&ray).is_some(),
+            "leak towards vertex {i} from {inside}"
+        );
         assert!(bvh.occluded(&ray));
     }
 }

@@ -4,12 +4,14 @@
 //! Centroids are sorted into equal-width bins along each axis; one sweep over the bins from each side
 //! gives the cost of every bin boundary as a split plane, and the cheapest wins unless a leaf is cheaper.
 //! Large nodes are binned in parallel: bins merge by min/max and integer counts, which are exact, so the
-//! result does not depend on how the work was divided.
+//! result does not depend on how the work was divided. Nodes no larger than the bin count skip the bins
+//! and take the exact sweep of [`super::small_sweep`], cheaper there and better.
 
 use glam::Vec3A;
 
-use super::partition::partition_by;
-use super::prim_ref::PrimRef;
+use super::partition::{partition_by, Partition};
+use super::prim_ref::{PrimRef, RunBounds};
+use super::small_sweep;
 use super::top_down::{Decision, NodeInfo, SplitRule};
 use super::BuildConfig;
 
@@ -33,21 +35,19 @@ impl Bin {
         count: 0,
     };
 
+    #[inline(always)]
     fn half_area(&self) -> f32 {
         let e = (self.max - self.min).max(Vec3A::ZERO);
         e.x * e.y + e.y * e.z + e.z * e.x
     }
 
+    #[inline(always)]
     fn merge(&mut self, o: &Bin) {
         self.min = self.min.min(o.min);
         self.max = self.max.max(o.max);
         self.count += o.count;
     }
 }
-
-/// Bins of all three axes.
-#[derive(Clone, Copy)]
-struct Bins([[Bin; MAX_BINS]; 3]);
 
 /// Maps a centroid to its bin on every axis; shared by binning and partitioning so both agree exactly.
 #[derive(Clone, Copy)]
@@ -71,88 +71,69 @@ pub(crate) struct BinnedSah {
     bins: usize,
 }
 
+/// Working memory of one build task, reused node after node: the bins of the three axes
+/// (`axis * bins + i`) and room to reorder a small node.
+#[derive(Default)]
+pub(crate) struct SahScratch {
+    bins: Vec<Bin>,
+    prims: Vec<PrimRef>,
+}
+
 impl BinnedSah {
     pub fn new(config: &BuildConfig) -> Self {
         Self { bins: config.bins }
     }
 
-    fn bin_run(&self, map: &BinMap, prims: &[PrimRef]) -> Bins {
-        let mut bins = Bins([[Bin::EMPTY; MAX_BINS]; 3]);
+    fn bin_run(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
+        let nb = self.bins;
+        bins.clear();
+        bins.resize(3 * nb, Bin::EMPTY);
         for p in prims {
-            let idx = map.bins(p.centroid.into());
-            for (axis, &i) in idx.iter().enumerate() {
-                let bin = &mut bins.0[axis][i];
-                bin.min = bin.min.min(p.min);
-                bin.max = bin.max.max(p.max);
-                bin.count += 1;
+            let [x, y, z] = map.bins(p.centroid.into());
+            for (axis, i) in [x, y, z].into_iter().enumerate() {
+                if let Some(bin) = bins.get_mut(axis * nb + i) {
+                    bin.min = bin.min.min(p.min);
+                    bin.max = bin.max.max(p.max);
+                    bin.count += 1;
+                }
             }
         }
-        bins
     }
 
-    fn bin(&self, map: &BinMap, prims: &[PrimRef]) -> Bins {
+    fn bin(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
         #[cfg(feature = "parallel")]
         if prims.len() >= PARALLEL_BINNING_MIN {
             use rayon::prelude::*;
-            let n = self.bins;
-            return prims
+            let merged = prims
                 .par_chunks(1 << 14)
-                .map(|chunk| self.bin_run(map, chunk))
-                .reduce(
-                    || Bins([[Bin::EMPTY; MAX_BINS]; 3]),
-                    |mut a, b| {
-                        for axis in 0..3 {
-                            for i in 0..n {
-                                a.0[axis][i].merge(&b.0[axis][i]);
-                            }
-                        }
-                        a
-                    },
-                );
+                .map(|chunk| {
+                    let mut own = Vec::new();
+                    self.bin_run(map, chunk, &mut own);
+                    own
+                })
+                .reduce_with(|mut a, b| {
+                    a.iter_mut().zip(&b).for_each(|(a, b)| a.merge(b));
+                    a
+                });
+            if let Some(merged) = merged {
+                *bins = merged;
+            }
+            return;
         }
-        self.bin_run(map, prims)
+        self.bin_run(map, prims, bins)
     }
-}
 
-/// The cheapest bin boundary found: split before bin `bin` on `axis`, at `cost` (in units of half area
-/// times primitive tests).
-struct Best {
-    axis: usize,
-    bin: usize,
-    cost: f32,
-}
-
-impl SplitRule for BinnedSah {
-    fn split(&self, prims: &mut [PrimRef], node: &NodeInfo, config: &BuildConfig) -> Decision {
-        let n = prims.len();
-        let centroids = node.bounds;
-        let extent = centroids.centroid_max - centroids.centroid_min;
-        if extent.cmple(Vec3A::ZERO).all() {
-            return Decision::NoSplit;
-        }
+    /// The cheapest bin boundary: `(axis, bin, cost)`, splitting before `bin`, the cost in units of
+    /// half area times primitive count.
+    fn best_boundary(&self, bins: &[Bin], extent: Vec3A) -> Option<(usize, usize, f32)> {
         let nb = self.bins;
-        let map = BinMap {
-            origin: centroids.centroid_min,
-            // Slightly fewer than `nb` bins' worth so the maximum centroid falls in the last bin.
-            scale: Vec3A::splat(nb as f32 * (1.0 - 1e-6)) / extent,
-            last: (nb - 1) as f32,
-        };
-        let bins = self.bin(&map, prims);
-
-        // Costs are compared un-normalised (multiplied by the node's half area) so that a node of zero
-        // area gives no NaN.
-        let cost = config.sah;
-        let mut best = Best {
-            axis: 0,
-            bin: 0,
-            cost: f32::INFINITY,
-        };
+        let mut best: Option<(usize, usize, f32)> = None;
         for axis in 0..3 {
             if extent[axis] <= 0.0 {
                 continue;
             }
-            let row = &bins.0[axis][..nb];
-            // right_area[i]: half area of bins i.. ; right_count likewise.
+            let row = &bins[axis * nb..(axis + 1) * nb];
+            // right_area[i], right_count[i]: of bins i.. .
             let mut right_area = [0.0f32; MAX_BINS];
             let mut right_count = [0u32; MAX_BINS];
             let mut acc = Bin::EMPTY;
@@ -169,25 +150,68 @@ impl SplitRule for BinnedSah {
                     continue;
                 }
                 let c = left.half_area() * nl as f32 + right_area[i] * nr as f32;
-                if c < best.cost {
-                    best = Best {
-                        axis,
-                        bin: i,
-                        cost: c,
-                    };
+                if best.is_none_or(|b| c < b.2) {
+                    best = Some((axis, i, c));
                 }
             }
         }
-        if !best.cost.is_finite() {
+        best
+    }
+}
+
+impl SplitRule for BinnedSah {
+    type Scratch = SahScratch;
+
+    fn split(
+        &self,
+        prims: &mut [PrimRef],
+        node: &NodeInfo,
+        config: &BuildConfig,
+        scratch: &mut SahScratch,
+    ) -> Decision {
+        let n = prims.len();
+        let centroids = node.bounds;
+        // Costs are compared un-normalised (multiplied by the node's half area) so that a node of zero
+        // area gives no NaN.
+        let area = node.bounds.bounds().half_area();
+        let sah = config.sah;
+        let worth_a_leaf = |split_cost: f32| {
+            n <= config.max_leaf_size as usize
+                && sah.traversal * area + sah.intersection * split_cost
+                    >= sah.intersection * area * n as f32
+        };
+        if n <= self.bins {
+            let split = small_sweep::best_split(prims);
+            if worth_a_leaf(split.cost) {
+                return Decision::Leaf;
+            }
+            split.apply(prims, &mut scratch.prims);
+            let left_count = split.left_count;
+            let (left, right) = prims.split_at(left_count);
+            return Decision::Split(Partition {
+                left_count,
+                left: RunBounds::of(left),
+                right: RunBounds::of(right),
+            });
+        }
+        let extent = centroids.centroid_max - centroids.centroid_min;
+        if extent.cmple(Vec3A::ZERO).all() {
             return Decision::NoSplit;
         }
-        let area = node.bounds.bounds().half_area();
-        let split_cost = cost.traversal * area + cost.intersection * best.cost;
-        let leaf_cost = cost.intersection * area * n as f32;
-        if n <= config.max_leaf_size as usize && split_cost >= leaf_cost {
+        let nb = self.bins;
+        let map = BinMap {
+            origin: centroids.centroid_min,
+            // Slightly fewer than `nb` bins' worth so the maximum centroid falls in the last bin.
+            scale: Vec3A::splat(nb as f32 * (1.0 - 1e-6)) / extent,
+            last: (nb - 1) as f32,
+        };
+        self.bin(&map, prims, &mut scratch.bins);
+        let Some((axis, split, cost)) = self.best_boundary(&scratch.bins, extent) else {
+            return Decision::NoSplit;
+        };
+        if worth_a_leaf(cost) {
             return Decision::Leaf;
         }
-        let (axis, split) = (best.axis, best.bin);
         match partition_by(prims, |p| map.bins(p.centroid.into())[axis] < split) {
             Some(p) => Decision::Split(p),
             None => Decision::NoSplit,

@@ -8,7 +8,15 @@ use super::BuildConfig;
 pub(crate) struct MedianSplit;
 
 impl SplitRule for MedianSplit {
-    fn split(&self, prims: &mut [PrimRef], node: &NodeInfo, config: &BuildConfig) -> Decision {
+    type Scratch = ();
+
+    fn split(
+        &self,
+        prims: &mut [PrimRef],
+        node: &NodeInfo,
+        config: &BuildConfig,
+        _: &mut (),
+    ) -> Decision {
         if prims.len() <= config.max_leaf_size as usize {
             return Decision::Leaf;
         }

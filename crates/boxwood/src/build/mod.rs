@@ -8,6 +8,7 @@ mod binned_sah;
 mod median;
 mod partition;
 mod prim_ref;
+mod small_sweep;
 mod top_down;
 
 use std::fmt;

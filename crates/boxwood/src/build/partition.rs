@@ -21,13 +21,17 @@ pub(crate) fn partition_by(
     let mut right = RunBounds::EMPTY;
     let (mut i, mut j) = (0, prims.len());
     while i < j {
-        if goes_left(&prims[i]) {
-            left.grow(&prims[i]);
+        // Work on a copy: growing the bounds from the just-swapped memory would read back a partly
+        // overlapping store, which the CPU cannot forward.
+        let p = prims[i];
+        if goes_left(&p) {
+            left.grow(&p);
             i += 1;
         } else {
             j -= 1;
-            prims.swap(i, j);
-            right.grow(&prims[j]);
+            prims[i] = prims[j];
+            prims[j] = p;
+            right.grow(&p);
         }
     }
     (i > 0 && i < prims.len()).then_some(Partition {

@@ -35,7 +35,16 @@ pub(crate) struct NodeInfo {
 
 /// The one thing a builder provides: how to split a node's primitives (partitioning them in place).
 pub(crate) trait SplitRule: Sync {
-    fn split(&self, prims: &mut [PrimRef], node: &NodeInfo, config: &BuildConfig) -> Decision;
+    /// Working memory reused from node to node within one build task (one per thread's subtree).
+    type Scratch: Default + Send;
+
+    fn split(
+        &self,
+        prims: &mut [PrimRef],
+        node: &NodeInfo,
+        config: &BuildConfig,
+        scratch: &mut Self::Scratch,
+    ) -> Decision;
 }
 
 pub(crate) fn build<R: SplitRule>(
@@ -65,7 +74,14 @@ pub(crate) fn build<R: SplitRule>(
     };
     let mut slots = vec![Node::zeroed(); 2 * n - 1];
     let (root_slot, descendants) = slots.split_at_mut(1);
-    root_slot[0] = subtree(rule, config, &mut prims, 0, root, descendants, 1);
+    let task = Task {
+        prims: &mut prims,
+        first: 0,
+        node: root,
+        slots: descendants,
+        slot_base: 1,
+    };
+    root_slot[0] = subtree(rule, config, &mut R::Scratch::default(), task);
     let (nodes, depth) = compact(&slots);
     let prim_indices = prims.iter().map(|p| p.id).collect();
     Bvh::from_parts_unchecked(nodes, prim_indices, depth)
@@ -86,17 +102,30 @@ fn run_bounds(prims: &[PrimRef]) -> RunBounds {
     }
 }
 
-/// Builds the subtree over `prims` (which start at position `first` of the final order), writing its
-/// descendants into `slots` (global index `slot_base` onwards), and returns its root node.
+/// One subtree to build: its primitives (which start at position `first` of the final order), its root's
+/// bounds and depth, and the slots for its descendants (global index `slot_base` onwards).
+struct Task<'a> {
+    prims: &'a mut [PrimRef],
+    first: u32,
+    node: NodeInfo,
+    slots: &'a mut [Node],
+    slot_base: u32,
+}
+
+/// Builds a subtree, writing its descendants into the task's slots, and returns its root node.
 fn subtree<R: SplitRule>(
     rule: &R,
     config: &BuildConfig,
-    prims: &mut [PrimRef],
-    first: u32,
-    node: NodeInfo,
-    slots: &mut [Node],
-    slot_base: u32,
+    scratch: &mut R::Scratch,
+    task: Task,
 ) -> Node {
+    let Task {
+        prims,
+        first,
+        node,
+        slots,
+        slot_base,
+    } = task;
     let n = prims.len();
     let bounds = node.bounds.bounds();
     let decision = if n == 1 {
@@ -104,7 +133,7 @@ fn subtree<R: SplitRule>(
     } else if node.depth >= config.max_depth {
         Decision::NoSplit
     } else {
-        rule.split(prims, &node, config)
+        rule.split(prims, &node, config, scratch)
     };
     let partition = match decision {
         Decision::Leaf if n <= config.max_leaf_size as usize => {
@@ -123,37 +152,37 @@ fn subtree<R: SplitRule>(
     let (pair, descendants) = slots.split_at_mut(2);
     let (left_slots, right_slots) = descendants.split_at_mut(2 * nl - 2);
     let depth = node.depth + 1;
-    let left_info = NodeInfo {
-        bounds: partition.left,
-        depth,
+    let left = Task {
+        prims: left_prims,
+        first,
+        node: NodeInfo {
+            bounds: partition.left,
+            depth,
+        },
+        slots: left_slots,
+        slot_base: slot_base + 2,
     };
-    let right_info = NodeInfo {
-        bounds: partition.right,
-        depth,
-    };
-    let right_first = first + nl as u32;
-    let left_base = slot_base + 2;
-    let right_base = slot_base + 2 * nl as u32;
-    let build_left = || {
-        subtree(
-            rule, config, left_prims, first, left_info, left_slots, left_base,
-        )
-    };
-    let build_right = || {
-        subtree(
-            rule,
-            config,
-            right_prims,
-            right_first,
-            right_info,
-            right_slots,
-            right_base,
-        )
+    let right = Task {
+        prims: right_prims,
+        first: first + nl as u32,
+        node: NodeInfo {
+            bounds: partition.right,
+            depth,
+        },
+        slots: right_slots,
+        slot_base: slot_base + 2 * nl as u32,
     };
     let (left, right) = if n >= PARALLEL_SUBTREE_MIN {
-        parallel::join(build_left, build_right)
+        // The right half may run on another thread: it gets working memory of its own.
+        parallel::join(
+            || subtree(rule, config, scratch, left),
+            || subtree(rule, config, &mut R::Scratch::default(), right),
+        )
     } else {
-        (build_left(), build_right())
+        (
+            subtree(rule, config, scratch, left),
+            subtree(rule, config, scratch, right),
+        )
     };
     pair[0] = left;
     pair[1] = right;

@@ -1,0 +1,75 @@
+//! The exact SAH sweep for small nodes: sort along each axis and try every split position.
+//!
+//! For a handful of primitives this is cheaper than setting up bins, and it finds the best object split
+//! rather than the best bin boundary. Orders are sorted as small index arrays and applied once, so the
+//! 48-byte records move only for the winning axis.
+
+use super::binned_sah::MAX_BINS;
+use super::prim_ref::PrimRef;
+use crate::Aabb;
+
+/// The best split found: along `axis`, the first `left_count` primitives in centroid order, at `cost`
+/// (half area times primitive count).
+pub(crate) struct SmallSplit {
+    pub left_count: usize,
+    pub cost: f32,
+    order: [u8; MAX_BINS],
+}
+
+impl SmallSplit {
+    /// Reorders `prims` along the split's axis (using `spare` as room), ready to cut at `left_count`.
+    pub fn apply(&self, prims: &mut [PrimRef], spare: &mut Vec<PrimRef>) {
+        spare.clear();
+        spare.extend(self.order[..prims.len()].iter().map(|&k| prims[k as usize]));
+        prims.copy_from_slice(spare);
+    }
+}
+
+/// The cheapest split over every axis and position of 2 to [`MAX_BINS`] primitives. Equal centroids
+/// order by primitive index, and equal costs go to the more balanced split, which keeps trees over
+/// coincident boxes shallow.
+pub(crate) fn best_split(prims: &[PrimRef]) -> SmallSplit {
+    let n = prims.len();
+    debug_assert!((2..=MAX_BINS).contains(&n));
+    let balance = |k: usize| k.abs_diff(n / 2);
+    let mut right_area = [0.0f32; MAX_BINS];
+    let mut identity = [0u8; MAX_BINS];
+    for (k, o) in identity[..n].iter_mut().enumerate() {
+        *o = k as u8;
+    }
+    // Costs that overflow to infinity (boxes near f32::MAX) never win: the count median in the given
+    // order remains.
+    let mut best = SmallSplit {
+        left_count: n / 2,
+        cost: f32::INFINITY,
+        order: identity,
+    };
+    for axis in 0..3 {
+        let mut order = identity;
+        let key = |k: u8| (prims[k as usize].centroid[axis], prims[k as usize].id);
+        order[..n].sort_unstable_by(|&a, &b| {
+            let (ca, ia) = key(a);
+            let (cb, ib) = key(b);
+            ca.total_cmp(&cb).then(ia.cmp(&ib))
+        });
+        let bounds = |k: usize| prims[order[k] as usize].bounds();
+        let mut acc = Aabb::EMPTY;
+        for i in (1..n).rev() {
+            acc.grow_aabb(&bounds(i));
+            right_area[i] = acc.half_area();
+        }
+        let mut left = Aabb::EMPTY;
+        for i in 1..n {
+            left.grow_aabb(&bounds(i - 1));
+            let cost = left.half_area() * i as f32 + right_area[i] * (n - i) as f32;
+            if cost < best.cost || (cost == best.cost && balance(i) < balance(best.left_count)) {
+                best = SmallSplit {
+                    left_count: i,
+                    cost,
+                    order,
+                };
+            }
+        }
+    }
+    best
+}
