@@ -18,6 +18,7 @@
 pub mod build;
 pub mod bvh;
 mod error;
+mod float;
 pub mod geometry;
 mod parallel;
 pub mod query;

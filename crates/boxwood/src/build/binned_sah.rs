@@ -14,6 +14,7 @@ use super::prim_ref::{PrimRef, RunBounds};
 use super::small_sweep;
 use super::top_down::{Decision, NodeInfo, SplitRule};
 use super::BuildConfig;
+use crate::float::{max_num, min_num};
 
 pub(crate) const MAX_BINS: usize = 32;
 
@@ -50,6 +51,12 @@ impl Bin {
 }
 
 /// Maps a centroid to its bin on every axis; shared by binning and partitioning so both agree exactly.
+///
+/// Float-to-integer `as` casts saturate, which costs several instructions each; instead the scaled
+/// position is clamped to `[0, last]` in float and read off the mantissa after adding 2^23, which rounds
+/// it to the nearest integer. Shifting by half a bin first makes that the floor (up to ties at exact
+/// bin boundaries, which land the same way every time): any fixed, monotonic map would do, since the
+/// same map bins and partitions.
 #[derive(Clone, Copy)]
 struct BinMap {
     origin: Vec3A,
@@ -57,13 +64,26 @@ struct BinMap {
     last: f32,
 }
 
+/// 2^23: adding it to a float in `[0, 2^23)` leaves the nearest integer in the low mantissa bits.
+const ROUNDING_MAGIC: f32 = 8_388_608.0;
+
 impl BinMap {
     #[inline(always)]
     fn bins(&self, c: Vec3A) -> [usize; 3] {
-        // Saturating float-to-int casts send NaN (0 * inf on a flat axis) to 0 and overflow to the
-        // last bin, so every centroid lands in range.
-        let b = ((c - self.origin) * self.scale).min(Vec3A::splat(self.last));
-        [b.x as usize, b.y as usize, b.z as usize]
+        // maxps returns its second operand for a NaN first one (0 * inf on a flat axis): bin 0.
+        let shifted = (c - self.origin) * self.scale - Vec3A::splat(0.5);
+        let clamped = shifted.max(Vec3A::ZERO).min(Vec3A::splat(self.last));
+        (clamped + Vec3A::splat(ROUNDING_MAGIC))
+            .to_array()
+            .map(|f| (f.to_bits() & 0xff) as usize)
+    }
+
+    /// The bin on one axis, computed exactly as [`BinMap::bins`] does.
+    #[inline(always)]
+    fn bin(&self, c: f32, axis: usize) -> usize {
+        let shifted = (c - self.origin[axis]) * self.scale[axis] - 0.5;
+        let clamped = min_num(max_num(shifted, 0.0), self.last);
+        ((clamped + ROUNDING_MAGIC).to_bits() & 0xff) as usize
     }
 }
 
@@ -84,20 +104,36 @@ impl BinnedSah {
         Self { bins: config.bins }
     }
 
+    /// Bins a run into `bins` (`3 * bins` entries on return). Even and odd primitives go to two separate
+    /// sets, merged at the end: consecutive primitives often fall in the same bin, and one set would make
+    /// each update wait for the previous one's store.
     fn bin_run(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
         let nb = self.bins;
         bins.clear();
-        bins.resize(3 * nb, Bin::EMPTY);
-        for p in prims {
+        bins.resize(6 * nb, Bin::EMPTY);
+        let (even, odd) = bins.split_at_mut(3 * nb);
+        let add = |set: &mut [Bin], p: &PrimRef| {
             let [x, y, z] = map.bins(p.centroid.into());
             for (axis, i) in [x, y, z].into_iter().enumerate() {
-                if let Some(bin) = bins.get_mut(axis * nb + i) {
+                if let Some(bin) = set.get_mut(axis * nb + i) {
                     bin.min = bin.min.min(p.min);
                     bin.max = bin.max.max(p.max);
                     bin.count += 1;
                 }
             }
+        };
+        let mut pairs = prims.chunks_exact(2);
+        for pair in &mut pairs {
+            add(even, &pair[0]);
+            add(odd, &pair[1]);
         }
+        for p in pairs.remainder() {
+            add(even, p);
+        }
+        for (e, o) in even.iter_mut().zip(odd.iter()) {
+            e.merge(o);
+        }
+        bins.truncate(3 * nb);
     }
 
     fn bin(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
@@ -212,7 +248,7 @@ impl SplitRule for BinnedSah {
         if worth_a_leaf(cost) {
             return Decision::Leaf;
         }
-        match partition_by(prims, |p| map.bins(p.centroid.into())[axis] < split) {
+        match partition_by(prims, |p| map.bin(p.centroid[axis], axis) < split) {
             Some(p) => Decision::Split(p),
             None => Decision::NoSplit,
         }

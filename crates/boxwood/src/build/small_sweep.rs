@@ -25,8 +25,18 @@ impl SmallSplit {
     }
 }
 
+/// The bits of a float as an integer with the same order (`total_cmp` order).
+fn sortable_bits(f: f32) -> u32 {
+    let b = f.to_bits();
+    if b >> 31 == 1 {
+        !b
+    } else {
+        b | 1 << 31
+    }
+}
+
 /// The cheapest split over every axis and position of 2 to [`MAX_BINS`] primitives. Equal centroids
-/// order by primitive index, and equal costs go to the more balanced split, which keeps trees over
+/// keep their current order, and equal costs go to the more balanced split, which keeps trees over
 /// coincident boxes shallow.
 pub(crate) fn best_split(prims: &[PrimRef]) -> SmallSplit {
     let n = prims.len();
@@ -45,13 +55,17 @@ pub(crate) fn best_split(prims: &[PrimRef]) -> SmallSplit {
         order: identity,
     };
     for axis in 0..3 {
+        // Sort (centroid, position) pairs as integers: the float's bits made order-preserving in the
+        // high half, the position in the low half.
+        let mut keys = [0u64; MAX_BINS];
+        for (k, key) in keys[..n].iter_mut().enumerate() {
+            *key = (sortable_bits(prims[k].centroid[axis]) as u64) << 32 | k as u64;
+        }
+        keys[..n].sort_unstable();
         let mut order = identity;
-        let key = |k: u8| (prims[k as usize].centroid[axis], prims[k as usize].id);
-        order[..n].sort_unstable_by(|&a, &b| {
-            let (ca, ia) = key(a);
-            let (cb, ib) = key(b);
-            ca.total_cmp(&cb).then(ia.cmp(&ib))
-        });
+        for (o, key) in order[..n].iter_mut().zip(&keys) {
+            *o = *key as u8;
+        }
         let bounds = |k: usize| prims[order[k] as usize].bounds();
         let mut acc = Aabb::EMPTY;
         for i in (1..n).rev() {
@@ -59,9 +73,9 @@ pub(crate) fn best_split(prims: &[PrimRef]) -> SmallSplit {
             right_area[i] = acc.half_area();
         }
         let mut left = Aabb::EMPTY;
-        for i in 1..n {
+        for (i, right) in right_area.iter().enumerate().take(n).skip(1) {
             left.grow_aabb(&bounds(i - 1));
-            let cost = left.half_area() * i as f32 + right_area[i] * (n - i) as f32;
+            let cost = left.half_area() * i as f32 + right * (n - i) as f32;
             if cost < best.cost || (cost == best.cost && balance(i) < balance(best.left_count)) {
                 best = SmallSplit {
                     left_count: i,

@@ -2,6 +2,7 @@
 
 use glam::Vec3;
 
+use crate::float::{max_num, min_num};
 use crate::Aabb;
 
 /// A ray `origin + t * direction` for `t` in `[t_min, t_max]`.
@@ -138,26 +139,6 @@ impl Ray {
         } else {
             None
         }
-    }
-}
-
-/// `max(a, b)` that returns `b` when `a` is NaN: one `maxss` instruction, unlike `f32::max`.
-#[inline(always)]
-pub(crate) fn max_num(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
-/// `min(a, b)` that returns `b` when `a` is NaN: one `minss` instruction.
-#[inline(always)]
-pub(crate) fn min_num(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
     }
 }
 
