@@ -104,36 +104,21 @@ impl BinnedSah {
         Self { bins: config.bins }
     }
 
-    /// Bins a run into `bins` (`3 * bins` entries on return). Even and odd primitives go to two separate
-    /// sets, merged at the end: consecutive primitives often fall in the same bin, and one set would make
-    /// each update wait for the previous one's store.
+    /// Bins a run into `bins` (`3 * bins` entries on return).
     fn bin_run(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
         let nb = self.bins;
         bins.clear();
-        bins.resize(6 * nb, Bin::EMPTY);
-        let (even, odd) = bins.split_at_mut(3 * nb);
-        let add = |set: &mut [Bin], p: &PrimRef| {
+        bins.resize(3 * nb, Bin::EMPTY);
+        for p in prims {
             let [x, y, z] = map.bins(p.centroid.into());
             for (axis, i) in [x, y, z].into_iter().enumerate() {
-                if let Some(bin) = set.get_mut(axis * nb + i) {
+                if let Some(bin) = bins.get_mut(axis * nb + i) {
                     bin.min = bin.min.min(p.min);
                     bin.max = bin.max.max(p.max);
                     bin.count += 1;
                 }
             }
-        };
-        let mut pairs = prims.chunks_exact(2);
-        for pair in &mut pairs {
-            add(even, &pair[0]);
-            add(odd, &pair[1]);
         }
-        for p in pairs.remainder() {
-            add(even, p);
-        }
-        for (e, o) in even.iter_mut().zip(odd.iter()) {
-            e.merge(o);
-        }
-        bins.truncate(3 * nb);
     }
 
     fn bin(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
