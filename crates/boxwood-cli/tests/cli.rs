@@ -1,0 +1,151 @@
+//! The `boxwood` binary end to end, on the bundled mesh (fast, and present on every checkout).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn boxwood(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_boxwood"))
+        .args(args)
+        .output()
+        .expect("run boxwood")
+}
+
+fn stdout_of(args: &[&str]) -> String {
+    let out = boxwood(args);
+    assert!(
+        out.status.success(),
+        "boxwood {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("UTF-8 output")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("boxwood-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn info_reports_mesh_and_tree() {
+    let text = stdout_of(&["info", "spot"]);
+    assert!(text.contains("triangles       5856"), "{text}");
+    assert!(text.contains("SAH cost"), "{text}");
+}
+
+#[test]
+fn rays_then_trace_writes_hits_and_json() {
+    let rays = temp("spot.primary.rays");
+    let hits = temp("spot.primary.hits");
+    stdout_of(&[
+        "rays",
+        "spot",
+        "--set",
+        "primary",
+        "-o",
+        rays.to_str().unwrap(),
+    ]);
+    let rays_back = boxwood_spec::load_rays(&rays).unwrap();
+    assert_eq!(rays_back.len(), 1 << 20);
+    for (extra, query) in [(None, "closest"), (Some("--occlusion"), "occlusion")] {
+        let mut args = vec![
+            "trace",
+            "spot",
+            rays.to_str().unwrap(),
+            "--passes",
+            "1",
+            "--json",
+        ];
+        args.extend(extra);
+        args.extend(["-o", hits.to_str().unwrap()]);
+        let line = stdout_of(&args);
+        let v: serde_json::Value = serde_json::from_str(line.trim()).expect("one JSON object");
+        for key in [
+            "mesh",
+            "builder",
+            "triangles",
+            "build_ms",
+            "rays",
+            "trace_ms",
+            "mrays_per_s",
+            "hits",
+        ] {
+            assert!(v.get(key).is_some(), "missing {key} in {v}");
+        }
+        assert_eq!(v["query"], query);
+        assert_eq!(v["rays"], 1 << 20);
+        let written = boxwood_spec::load_hits(&hits).unwrap();
+        assert_eq!(written.hit_count() as u64, v["hits"].as_u64().unwrap());
+        assert!(written.hit_count() > 0);
+    }
+}
+
+#[test]
+fn bench_prints_json_lines_per_workload_and_thread_count() {
+    let text = stdout_of(&[
+        "bench",
+        "spot",
+        "--builder",
+        "median,sah",
+        "--passes",
+        "1",
+        "--json",
+    ]);
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // Two builders, three workloads, one and all threads.
+    assert_eq!(lines.len(), 12, "{text}");
+    assert!(lines
+        .iter()
+        .all(|v| v["mesh"] == "spot" && v["sah_cost"].as_f64().unwrap() > 0.0));
+}
+
+#[test]
+fn render_writes_a_png() {
+    let png = temp("tiny.png");
+    let text = stdout_of(&[
+        "render",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--spp",
+        "1",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(text.contains("Mrays/s"), "{text}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let out = boxwood(&["info", "no/such/mesh.ply"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("boxwood: error: no mesh \"no/such/mesh.ply\""),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+
+    let garbage = temp("garbage.ply");
+    std::fs::write(&garbage, b"ply\nformat ascii 1.0\nelement vertex 2\n").unwrap();
+    let out = boxwood(&["info", garbage.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("garbage.ply"), "{err}");
+
+    let rays = temp("short.rays");
+    std::fs::write(&rays, b"ABRAYS01\x05\x00\x00\x00\x00\x00\x00\x00").unwrap();
+    let out = boxwood(&["trace", "spot", rays.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("short.rays") && !err.contains("panicked"),
+        "{err}"
+    );
+}
