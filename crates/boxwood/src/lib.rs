@@ -20,6 +20,7 @@ pub mod bvh;
 mod error;
 mod float;
 pub mod geometry;
+pub mod layout;
 mod parallel;
 pub mod query;
 pub mod scene;

@@ -5,3 +5,4 @@ mod ray;
 mod stack;
 
 pub use ray::ClosestHit;
+pub(crate) use stack::{Entry, TraversalStack};

@@ -90,6 +90,7 @@ impl Bvh {
         let mut stack = TraversalStack::new(self.depth());
         let mut current = Entry {
             node: 0,
+            count: 0,
             t_near: t_root,
         };
         loop {
@@ -119,11 +120,16 @@ impl Bvh {
                     stack.push_if(
                         Entry {
                             node: far,
+                            count: 0,
                             t_near: t_far,
                         },
                         t_far < f32::INFINITY,
                     );
-                    current = Entry { node: near, t_near };
+                    current = Entry {
+                        node: near,
+                        count: 0,
+                        t_near,
+                    };
                     continue;
                 }
             }

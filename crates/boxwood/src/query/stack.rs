@@ -3,10 +3,12 @@
 /// Entries a traversal stack holds without allocating. A tree of depth `d` needs at most `d` entries.
 const INLINE_CAPACITY: usize = 64;
 
-/// A node still to visit and the distance at which the ray enters its box.
+/// A node still to visit and the distance at which the ray enters its box. Layouts that store leaves in
+/// their parents push leaves too: `count > 0` marks a leaf over slots `node .. node + count`.
 #[derive(Clone, Copy, Default)]
 pub(crate) struct Entry {
     pub node: u32,
+    pub count: u32,
     pub t_near: f32,
 }
 

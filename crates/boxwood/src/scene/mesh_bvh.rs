@@ -3,6 +3,7 @@
 use glam::Vec3;
 
 use crate::geometry::{intersect_triangle_along, is_degenerate, WatertightRay};
+use crate::layout::Soa2;
 use crate::{BuildConfig, Bvh, Error, Ray, TriangleMesh};
 
 /// A ray hit on a triangle mesh: distance, barycentrics (`(1 - u - v) * v0 + u * v1 + v * v2`) and the
@@ -32,6 +33,8 @@ pub struct Hit {
 #[derive(Clone, Debug)]
 pub struct MeshBvh {
     bvh: Bvh,
+    /// The same tree in the layout the queries traverse.
+    soa: Soa2,
     triangles: Vec<[Vec3; 3]>,
 }
 
@@ -64,7 +67,11 @@ impl MeshBvh {
                 }
             })
             .collect();
-        Self { bvh, triangles }
+        Self {
+            soa: Soa2::from_bvh(&bvh),
+            bvh,
+            triangles,
+        }
     }
 
     pub fn bvh(&self) -> &Bvh {
@@ -75,9 +82,9 @@ impl MeshBvh {
         self.triangles.len()
     }
 
-    /// Bytes of the tree and the triangle copies.
+    /// Bytes of the trees (canonical and traversal layout) and the triangle copies.
     pub fn bytes(&self) -> usize {
-        self.bvh.stats().bytes + std::mem::size_of_val(self.triangles.as_slice())
+        self.bvh.stats().bytes + self.soa.bytes() + std::mem::size_of_val(self.triangles.as_slice())
     }
 
     /// The closest hit within `[ray.t_min, ray.t_max]` (both faces count); `None` on a miss or an
@@ -107,7 +114,7 @@ impl MeshBvh {
     #[inline(always)]
     fn intersect_along<const KZ: usize>(&self, ray: &Ray, wray: &WatertightRay) -> Option<Hit> {
         let t_min = ray.t_min;
-        self.bvh
+        self.soa
             .closest_hit(ray, |slot, id, t_max| {
                 let h = intersect_triangle_along::<KZ>(
                     wray,
@@ -129,7 +136,7 @@ impl MeshBvh {
     #[inline(always)]
     fn occluded_along<const KZ: usize>(&self, ray: &Ray, wray: &WatertightRay) -> bool {
         let (t_min, t_max) = (ray.t_min, ray.t_max);
-        self.bvh.any_hit(ray, |slot, _| {
+        self.soa.any_hit(ray, |slot, _| {
             intersect_triangle_along::<KZ>(wray, &self.triangles[slot as usize], t_min, t_max)
                 .is_some()
         })
