@@ -11,6 +11,7 @@ export BOXWOOD_PYTHON="$PWD/.venv/bin/python"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 cargo build --release -p boxwood-cli
 
 .venv/bin/python -m pytest -q scripts/tests

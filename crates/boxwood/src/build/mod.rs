@@ -1,7 +1,7 @@
 //! Builders: from primitive boxes (and centroids) to a [`Bvh`].
 //!
 //! Builders see nothing but boxes and centroids, so they serve triangles, custom primitives and instances
-//! alike. All of them share one top-down driver ([`top_down`]) that splits nodes in parallel and lays the
+//! alike. All of them share one top-down driver (`top_down.rs`) that splits nodes in parallel and lays the
 //! tree out identically whatever the number of threads; each builder only decides how a node splits.
 
 mod binned_sah;
