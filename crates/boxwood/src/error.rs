@@ -21,6 +21,8 @@ pub enum Error {
         min: [f32; 3],
         max: [f32; 3],
     },
+    #[error("the BVH covers {primitives} primitives but the mesh has {triangles} triangles")]
+    PrimitiveCountMismatch { primitives: usize, triangles: usize },
     #[error("invalid build setting: {0}")]
     InvalidConfig(String),
 }

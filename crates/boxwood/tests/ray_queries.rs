@@ -262,3 +262,16 @@ fn batch_queries_equal_single_queries() {
         assert_eq!(occluded[i], hits[i].is_some());
     }
 }
+
+#[test]
+fn a_tree_over_another_mesh_is_an_error() {
+    let mut rng = Rng(6);
+    let small = triangle_soup(&mut rng, 10, 1.0, 0.1);
+    let large = triangle_soup(&mut rng, 20, 1.0, 0.1);
+    let bvh = boxwood::Bvh::build(&small.triangle_bounds(), &BuildConfig::default()).unwrap();
+    let e = MeshBvh::from_bvh(&large, bvh).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "the BVH covers 10 primitives but the mesh has 20 triangles"
+    );
+}

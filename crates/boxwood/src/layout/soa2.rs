@@ -150,7 +150,7 @@ impl Soa2 {
             return;
         }
         let ids = &self.prim_indices;
-        let pair_ray = step::PairRay::new(ray);
+        let pair_ray = step::SoaRay::new(ray);
         let mut t_max = ray.t_max;
         let mut stack = TraversalStack::new(self.depth + 1);
         // `node` is an interior node here; `count > 0` entries on the stack are leaves.
@@ -213,7 +213,7 @@ mod step {
     use crate::Ray;
 
     /// The ray's constants for the step. Lanes are `[near, far, near, far]` of the left and right box.
-    pub(super) struct PairRay {
+    pub(super) struct SoaRay {
         /// Per axis: the origin, the per-lane reciprocal (`inv` on near lanes, `-inv_far` on far lanes:
         /// far distances come out negated), and all ones when the direction is negative (near and far
         /// planes swap).
@@ -222,7 +222,7 @@ mod step {
         negative: [bool; 3],
     }
 
-    impl PairRay {
+    impl SoaRay {
         #[inline(always)]
         pub fn new(ray: &Ray) -> Self {
             let inv = ray.inv_direction();
@@ -251,12 +251,7 @@ mod step {
 
     /// The reference, lane by lane, in the same operation order as the SSE code.
     #[cfg(any(test, not(target_arch = "x86_64")))]
-    pub(super) fn scalar_test(
-        r: &PairRay,
-        node: &Soa2Node,
-        t_min: f32,
-        t_limit: f32,
-    ) -> (f32, f32) {
+    pub(super) fn scalar_test(r: &SoaRay, node: &Soa2Node, t_min: f32, t_limit: f32) -> (f32, f32) {
         use crate::float::max_num;
         let limits = [t_min, -t_limit, t_min, -t_limit];
         let t = |axis: usize, lane: usize| {
@@ -291,7 +286,7 @@ mod step {
 
         use glam::Vec4;
 
-        use super::{PairRay, Soa2Node};
+        use super::{Soa2Node, SoaRay};
 
         #[inline(always)]
         fn load(v: [f32; 4]) -> __m128 {
@@ -299,7 +294,7 @@ mod step {
         }
 
         #[inline(always)]
-        pub(super) fn test(r: &PairRay, node: &Soa2Node, t_min: f32, t_limit: f32) -> (f32, f32) {
+        pub(super) fn test(r: &SoaRay, node: &Soa2Node, t_min: f32, t_limit: f32) -> (f32, f32) {
             let limits = load([t_min, -t_limit, t_min, -t_limit]);
             let rows = [node.x, node.y, node.z];
             // SAFETY: SSE and SSE2 are part of the x86-64 baseline; these intrinsics touch no memory.
@@ -379,7 +374,7 @@ mod tests {
             } else {
                 rng(&mut s).abs() * 3.0
             };
-            let r = step::PairRay::new(&ray);
+            let r = step::SoaRay::new(&ray);
             let got = r.test(&node, ray.t_min, limit);
             assert_eq!(
                 got,

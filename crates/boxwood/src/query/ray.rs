@@ -15,8 +15,9 @@ fn slab(ray: &Ray, node: &Node, t_max: f32) -> Option<f32> {
 }
 
 impl Bvh {
-    /// The closest hit along the ray within `[ray.t_min, ray.t_max]`. An invalid ray (see
-    /// [`Ray::is_valid`]) and an empty tree give `None`.
+    /// The closest hit along the ray. Boxes are tested over the closed range `[ray.t_min, ray.t_max]`;
+    /// the leaf test decides for its primitives. An invalid ray (see [`Ray::is_valid`]) and an empty tree
+    /// give `None`.
     ///
     /// `intersect(slot, id, t_max)` is the leaf test, for any kind of primitive: it returns the distance
     /// and whatever it wants reported of a hit on one primitive closer than `t_max`. `slot` is the

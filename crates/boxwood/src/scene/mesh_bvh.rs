@@ -42,19 +42,18 @@ impl MeshBvh {
     /// Builds the BVH over the mesh's triangles.
     pub fn new(mesh: &TriangleMesh, config: &BuildConfig) -> Result<Self, Error> {
         let bvh = Bvh::build(&mesh.triangle_bounds(), config)?;
-        Ok(Self::from_bvh(mesh, bvh))
+        Self::from_bvh(mesh, bvh)
     }
 
-    /// Wraps a BVH built over `mesh`'s triangle boxes by any builder.
-    ///
-    /// # Panics
-    /// When the BVH's primitive count differs from the mesh's triangle count.
-    pub fn from_bvh(mesh: &TriangleMesh, bvh: Bvh) -> Self {
-        assert_eq!(
-            bvh.primitive_count(),
-            mesh.triangle_count(),
-            "BVH built over another mesh"
-        );
+    /// Wraps a BVH built over `mesh`'s triangle boxes by any builder; an error when the BVH covers a
+    /// different number of primitives than the mesh has triangles.
+    pub fn from_bvh(mesh: &TriangleMesh, bvh: Bvh) -> Result<Self, Error> {
+        if bvh.primitive_count() != mesh.triangle_count() {
+            return Err(Error::PrimitiveCountMismatch {
+                primitives: bvh.primitive_count(),
+                triangles: mesh.triangle_count(),
+            });
+        }
         let triangles = bvh
             .prim_indices()
             .iter()
@@ -67,11 +66,11 @@ impl MeshBvh {
                 }
             })
             .collect();
-        Self {
+        Ok(Self {
             soa: Soa2::from_bvh(&bvh),
             bvh,
             triangles,
-        }
+        })
     }
 
     pub fn bvh(&self) -> &Bvh {
@@ -87,8 +86,8 @@ impl MeshBvh {
         self.bvh.stats().bytes + self.soa.bytes() + std::mem::size_of_val(self.triangles.as_slice())
     }
 
-    /// The closest hit within `[ray.t_min, ray.t_max]` (both faces count); `None` on a miss or an
-    /// invalid ray.
+    /// The closest hit at a distance strictly between `ray.t_min` and `ray.t_max` (both faces count);
+    /// `None` on a miss or an invalid ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let wray = WatertightRay::new(ray);
@@ -99,7 +98,7 @@ impl MeshBvh {
         }
     }
 
-    /// True when any triangle is hit within `[ray.t_min, ray.t_max]`.
+    /// True when any triangle is hit strictly between `ray.t_min` and `ray.t_max`.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let wray = WatertightRay::new(ray);
