@@ -10,6 +10,8 @@ export BOXWOOD_PYTHON="$PWD/.venv/bin/python"
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+# The core without rayon (the `parallel` feature) must build clean too.
+cargo clippy -p boxwood --no-default-features --lib -- -D warnings
 cargo test --workspace
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 cargo build --release -p boxwood-cli

@@ -17,6 +17,11 @@ fn configs() -> Vec<BuildConfig> {
             bins: 2,
             ..Default::default()
         },
+        BuildConfig::new(BuilderKind::Lbvh),
+        BuildConfig {
+            max_leaf_size: 1,
+            ..BuildConfig::new(BuilderKind::Lbvh)
+        },
     ]
 }
 

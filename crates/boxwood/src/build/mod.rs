@@ -1,13 +1,18 @@
 //! Builders: from primitive boxes (and centroids) to a [`Bvh`].
 //!
 //! Builders see nothing but boxes and centroids, so they serve triangles, custom primitives and instances
-//! alike. All of them share one top-down driver (`top_down.rs`) that splits nodes in parallel and lays the
-//! tree out identically whatever the number of threads; each builder only decides how a node splits.
+//! alike. The splitting builders share one top-down driver (`top_down.rs`) that splits nodes in parallel and
+//! lays the tree out identically whatever the number of threads; each only decides how a node splits. The
+//! LBVH (`lbvh.rs`) instead sorts primitives along a Morton curve (`morton.rs`, `radix_sort.rs`) and finds
+//! all nodes at once from the codes; its tree is just as independent of the thread count.
 
 mod binned_sah;
+mod lbvh;
 mod median;
+pub mod morton;
 mod partition;
 mod prim_ref;
+mod radix_sort;
 mod small_sweep;
 mod top_down;
 
@@ -28,15 +33,26 @@ pub enum BuilderKind {
     /// Binned surface area heuristic (Wald 2007) with SAH leaf termination: the quality default.
     #[default]
     BinnedSah,
+    /// Linear BVH (Karras 2012): primitives sorted along a Morton curve, every internal node found
+    /// independently from the codes, subtrees the SAH prefers as leaves collapsed (up to
+    /// `max_leaf_size`). Much faster to build than the SAH, slower to trace.
+    Lbvh,
 }
 
 impl BuilderKind {
-    pub const ALL: [BuilderKind; 2] = [BuilderKind::Median, BuilderKind::BinnedSah];
+    /// Every builder (what `boxwood bench` runs when given no `--builder`).
+    pub const ALL: [BuilderKind; 3] = [
+        BuilderKind::Median,
+        BuilderKind::BinnedSah,
+        BuilderKind::Lbvh,
+    ];
 
+    /// The name that [`FromStr`] parses: `median`, `sah` or `lbvh`.
     pub fn name(self) -> &'static str {
         match self {
             BuilderKind::Median => "median",
             BuilderKind::BinnedSah => "sah",
+            BuilderKind::Lbvh => "lbvh",
         }
     }
 }
@@ -54,8 +70,9 @@ impl FromStr for BuilderKind {
         match s {
             "median" => Ok(BuilderKind::Median),
             "sah" | "binned_sah" | "binned-sah" => Ok(BuilderKind::BinnedSah),
+            "lbvh" => Ok(BuilderKind::Lbvh),
             other => Err(Error::InvalidConfig(format!(
-                "unknown builder {other:?} (known: median, sah)"
+                "unknown builder {other:?} (known: median, sah, lbvh)"
             ))),
         }
     }
@@ -91,15 +108,16 @@ impl Default for BuildConfig {
 }
 
 impl BuildConfig {
-    /// The defaults for a builder: 16 bins, leaves of at most 8 primitives for the SAH and 4 for the
-    /// median split (which has no cost to stop it earlier), depth guard at 64.
+    /// The defaults for a builder: 16 bins, leaves of at most 8 primitives for the SAH and the LBVH
+    /// (whose leaves the SAH also chooses) and 4 for the median split (which has no cost to stop it
+    /// earlier), depth guard at 64.
     pub fn new(builder: BuilderKind) -> Self {
         Self {
             builder,
             bins: 16,
             max_leaf_size: match builder {
                 BuilderKind::Median => 4,
-                BuilderKind::BinnedSah => 8,
+                BuilderKind::BinnedSah | BuilderKind::Lbvh => 8,
             },
             max_depth: 64,
             sah: SahCost::default(),
@@ -181,6 +199,7 @@ impl Bvh {
                 centroids,
                 config,
             ),
+            BuilderKind::Lbvh => lbvh::build(boxes, centroids, config),
         })
     }
 }

@@ -46,6 +46,8 @@ impl RunBounds {
         self.centroid_max = self.centroid_max.max(c);
     }
 
+    /// Merges the bounds of two runs (of parallel passes).
+    #[cfg(feature = "parallel")]
     pub fn union(&self, o: &RunBounds) -> RunBounds {
         RunBounds {
             min: self.min.min(o.min),

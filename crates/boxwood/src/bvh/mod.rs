@@ -3,6 +3,7 @@
 //! Every builder produces a [`Bvh`]; every query and every other layout (wide trees, GPU buffers) reads it.
 
 mod node;
+mod refit;
 mod stats;
 mod validate;
 
@@ -63,6 +64,11 @@ impl Bvh {
     pub fn nodes(&self) -> &[Node] {
         let flat: &[Node] = bytemuck::cast_slice(&self.lines);
         flat.get(1..=self.node_count).unwrap_or(&[])
+    }
+
+    pub(crate) fn nodes_mut(&mut self) -> &mut [Node] {
+        let flat: &mut [Node] = bytemuck::cast_slice_mut(&mut self.lines);
+        flat.get_mut(1..=self.node_count).unwrap_or(&mut [])
     }
 
     /// `prim_indices()[k]` is the original index of the primitive in BVH position `k`; a leaf covers the

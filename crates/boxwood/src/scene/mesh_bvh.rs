@@ -54,23 +54,41 @@ impl MeshBvh {
                 triangles: mesh.triangle_count(),
             });
         }
-        let triangles = bvh
-            .prim_indices()
-            .iter()
-            .map(|&id| {
-                let tri = mesh.triangle(id as usize);
-                if is_degenerate(tri) {
-                    [Vec3::NAN; 3]
-                } else {
-                    tri
-                }
-            })
-            .collect();
         Ok(Self {
             soa: Soa2::from_bvh(&bvh),
+            triangles: triangles_in_order(mesh, &bvh),
             bvh,
-            triangles,
         })
+    }
+
+    /// Follows moved vertices: refits the tree to `mesh` (the same triangles with new positions; see
+    /// [`Bvh::refit`]), copies the triangles again and rebuilds the traversal layout. The tree keeps its
+    /// shape, so queries stay exact but may slow down as the mesh moves away from the one built over.
+    ///
+    /// Fails, changing nothing, when `mesh` has another number of triangles.
+    ///
+    /// ```
+    /// use boxwood::{BuildConfig, MeshBvh, Ray, TriangleMesh, Vec3};
+    /// let at = |z: f32| {
+    ///     let corners = [Vec3::ZERO, Vec3::X, Vec3::Y].map(|p| p + Vec3::Z * z);
+    ///     TriangleMesh::new(corners.to_vec(), vec![[0, 1, 2]]).unwrap()
+    /// };
+    /// let mut bvh = MeshBvh::new(&at(0.0), &BuildConfig::default()).unwrap();
+    /// bvh.refit(&at(5.0)).unwrap();
+    /// let hit = bvh.intersect(&Ray::new(Vec3::new(0.1, 0.1, -1.0), Vec3::Z)).unwrap();
+    /// assert!((hit.t - 6.0).abs() < 1e-5); // the triangle moved from z = 0 to z = 5
+    /// ```
+    pub fn refit(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
+        if mesh.triangle_count() != self.triangle_count() {
+            return Err(Error::PrimitiveCountMismatch {
+                primitives: self.triangle_count(),
+                triangles: mesh.triangle_count(),
+            });
+        }
+        self.bvh.refit(&mesh.triangle_bounds())?;
+        self.triangles = triangles_in_order(mesh, &self.bvh);
+        self.soa = Soa2::from_bvh(&self.bvh);
+        Ok(())
     }
 
     pub fn bvh(&self) -> &Bvh {
@@ -140,4 +158,19 @@ impl MeshBvh {
                 .is_some()
         })
     }
+}
+
+/// The mesh's triangles in BVH order, degenerate ones as NaN (which the triangle test never hits).
+fn triangles_in_order(mesh: &TriangleMesh, bvh: &Bvh) -> Vec<[Vec3; 3]> {
+    bvh.prim_indices()
+        .iter()
+        .map(|&id| {
+            let tri = mesh.triangle(id as usize);
+            if is_degenerate(tri) {
+                [Vec3::NAN; 3]
+            } else {
+                tri
+            }
+        })
+        .collect()
 }

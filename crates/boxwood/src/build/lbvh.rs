@@ -1,0 +1,399 @@
+//! LBVH after Karras 2012, "Maximizing parallelism in the construction of BVHs, octrees and k-d trees".
+//!
+//! 1. 63-bit Morton codes of the centroids ([`super::morton`]), sorted with their primitive indices
+//!    ([`super::radix_sort`], stable, so equal codes stay in index order).
+//! 2. Every internal node of the radix tree over the sorted keys is found on its own from the common
+//!    prefixes of its neighbours' keys (parallel over nodes). Equal codes are made distinct as Karras
+//!    suggests: the key is the code followed by the sorted position, so a run of equal codes splits in
+//!    the middle of its positions instead of degenerating into a chain.
+//! 3. A bottom-up pass gives every node its box, primitive count and SAH cost, and turns a node of at
+//!    most `max_leaf_size` primitives into a leaf when the SAH says that costs no more than its subtree
+//!    (so `max_leaf_size: 1` gives one primitive per leaf, Karras's plain tree). It recurses over
+//!    the radix tree and runs the two halves of large subtrees in parallel: the internal nodes below a
+//!    node lie in its own index range, so the halves write disjoint slices, with no atomic visit counters
+//!    (which a GPU version would use instead, for the same result).
+//! 4. A depth-first pass writes the canonical layout in parallel the same way: root at 0, children after
+//!    their parent as adjacent pairs, the left subtree before the right, leaves covering runs of the
+//!    sorted order (the node count of every subtree is known from step 3).
+//!
+//! Nothing depends on scheduling, so the tree is the same for any thread count. `bins` and `max_depth`
+//! are ignored: the depth is bounded by the key length (63 code bits plus 32 index bits).
+
+use bytemuck::Zeroable;
+use glam::Vec3;
+
+use super::morton;
+use super::radix_sort::{self, Keyed};
+use super::BuildConfig;
+use crate::{parallel, Aabb, Bvh, Node};
+
+/// Marks a child reference as a leaf (a sorted position) rather than an internal node.
+const LEAF: u32 = 1 << 31;
+
+/// An internal node of the radix tree: its two children, each an internal node index or `LEAF | position`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Inner {
+    pub children: [u32; 2],
+}
+
+pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) -> Bvh {
+    let n = boxes.len();
+    if n == 0 {
+        return Bvh::default();
+    }
+    let codes = morton::morton63(centroids, &morton::centroid_bounds(centroids));
+    let mut pairs: Vec<Keyed> = codes
+        .iter()
+        .enumerate()
+        .map(|(i, &code)| Keyed {
+            code,
+            index: i as u32,
+        })
+        .collect();
+    drop(codes);
+    radix_sort::sort(&mut pairs);
+    let sorted: Vec<u64> = pairs.iter().map(|p| p.code).collect();
+    let prim_indices: Vec<u32> = pairs.iter().map(|p| p.index).collect();
+    drop(pairs);
+    let inner = hierarchy(&sorted);
+    // Boxes in sorted order: one random gather (in parallel), then the passes below read in sequence.
+    let sorted_boxes = gather(boxes, &prim_indices);
+    let (nodes, depth) = layout(&inner, &sorted_boxes, config);
+    Bvh::from_parts_unchecked(nodes, prim_indices, depth)
+}
+
+fn gather(boxes: &[Aabb], prim_indices: &[u32]) -> Vec<Aabb> {
+    let at = |&i: &u32| boxes[i as usize];
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        prim_indices
+            .par_iter()
+            .with_min_len(1 << 14)
+            .map(at)
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        prim_indices.iter().map(at).collect()
+    }
+}
+
+/// Length of the common prefix of the keys at sorted positions `i` and `j` (code bits, then position
+/// bits), or -1 when `j` is outside the array.
+#[inline(always)]
+fn delta(codes: &[u64], i: usize, j: i64) -> i32 {
+    if j < 0 || j as usize >= codes.len() {
+        return -1;
+    }
+    let j = j as usize;
+    let (a, b) = (codes[i], codes[j]);
+    if a == b {
+        64 + ((i as u32) ^ (j as u32)).leading_zeros() as i32
+    } else {
+        (a ^ b).leading_zeros() as i32
+    }
+}
+
+/// The `n - 1` internal nodes of the radix tree over `n >= 1` sorted codes; node 0 is the root.
+pub(crate) fn hierarchy(codes: &[u64]) -> Vec<Inner> {
+    let internal = codes.len().saturating_sub(1);
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..internal)
+            .into_par_iter()
+            .with_min_len(1 << 12)
+            .map(|i| internal_node(codes, i))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (0..internal).map(|i| internal_node(codes, i)).collect()
+    }
+}
+
+/// Karras's Figure 4: the range and split of internal node `i`, from prefix lengths alone.
+fn internal_node(codes: &[u64], i: usize) -> Inner {
+    let ii = i as i64;
+    // The range grows towards the neighbour sharing the longer prefix (never a tie: keys are distinct).
+    let d: i64 = if delta(codes, i, ii + 1) > delta(codes, i, ii - 1) {
+        1
+    } else {
+        -1
+    };
+    let delta_min = delta(codes, i, ii - d);
+    // Upper bound on the range length, then its exact length by binary search.
+    let mut l_max: i64 = 2;
+    while delta(codes, i, ii + l_max * d) > delta_min {
+        l_max *= 2;
+    }
+    let mut l = 0;
+    let mut t = l_max / 2;
+    while t >= 1 {
+        if delta(codes, i, ii + (l + t) * d) > delta_min {
+            l += t;
+        }
+        t /= 2;
+    }
+    let j = ii + l * d;
+    // The split: the last position sharing more than the range's common prefix with `i`.
+    let delta_node = delta(codes, i, j);
+    let mut s = 0;
+    let mut div = 2;
+    loop {
+        let t = (l + div - 1) / div;
+        if delta(codes, i, ii + (s + t) * d) > delta_node {
+            s += t;
+        }
+        if t <= 1 {
+            break;
+        }
+        div *= 2;
+    }
+    let gamma = ii + s * d + d.min(0);
+    let (lo, hi) = (ii.min(j), ii.max(j));
+    let left = if lo == gamma {
+        LEAF | gamma as u32
+    } else {
+        gamma as u32
+    };
+    let right = if hi == gamma + 1 {
+        LEAF | (gamma + 1) as u32
+    } else {
+        (gamma + 1) as u32
+    };
+    Inner {
+        children: [left, right],
+    }
+}
+
+/// Subtrees over fewer primitives than this are summarised and laid out by one thread.
+const PARALLEL_MIN: usize = 4096;
+
+/// What the bottom-up pass knows of a node. `Zeroable`, so the array of them comes from zeroed pages
+/// the kernel maps lazily: filling a fresh array first would double its page faults, a cost that
+/// rivals the whole pass.
+#[derive(Clone, Copy, Zeroable)]
+struct Summary {
+    min: Vec3,
+    max: Vec3,
+    /// First sorted position and number of primitives below.
+    first: u32,
+    count: u32,
+    /// Nodes of the subtree once collapsed subtrees are leaves.
+    nodes: u32,
+    /// SAH cost of the subtree, unnormalised (half areas, not divided by the root's).
+    cost: f64,
+    /// The subtree becomes one leaf.
+    collapse: bool,
+}
+
+impl Summary {
+    fn bounds(&self) -> Aabb {
+        Aabb::new(self.min, self.max)
+    }
+}
+
+/// Half surface area in `f64`, which neither overflows nor turns `inf * 0` into NaN for finite boxes.
+fn half_area(b: &Aabb) -> f64 {
+    let e = b.max.as_dvec3() - b.min.as_dvec3();
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+struct Context<'a> {
+    inner: &'a [Inner],
+    sorted_boxes: &'a [Aabb],
+    config: &'a BuildConfig,
+}
+
+impl Context<'_> {
+    fn leaf(&self, pos: u32) -> Summary {
+        let bounds = self.sorted_boxes[pos as usize];
+        Summary {
+            min: bounds.min,
+            max: bounds.max,
+            first: pos,
+            count: 1,
+            nodes: 1,
+            cost: self.config.sah.intersection as f64 * half_area(&bounds),
+            collapse: true,
+        }
+    }
+
+    /// Summarises internal node `k`, which covers sorted positions `lo ..= hi`, and its descendants.
+    ///
+    /// The internal nodes below a node over `lo ..= hi` all have indices in `lo ..= hi` (Karras numbers a
+    /// node by one end of its range), so the two children's subtrees write the disjoint slices
+    /// `lo ..= split` and `split + 1 ..= hi` of `out` (which starts at index `base`), and can run on two
+    /// threads without atomics. The result does not depend on which runs first.
+    fn summarize(&self, k: u32, lo: usize, hi: usize, base: usize, out: &mut [Summary]) -> Summary {
+        let [l, r] = self.inner[k as usize].children;
+        let split = (l & !LEAF) as usize;
+        let (left_out, right_out) = out.split_at_mut(split + 1 - base);
+        let mut left = || {
+            if l & LEAF != 0 {
+                self.leaf(l & !LEAF)
+            } else {
+                self.summarize(l, lo, split, base, left_out)
+            }
+        };
+        let mut right = || {
+            if r & LEAF != 0 {
+                self.leaf(r & !LEAF)
+            } else {
+                self.summarize(r, split + 1, hi, split + 1, right_out)
+            }
+        };
+        let (ls, rs) = if hi - lo >= PARALLEL_MIN {
+            parallel::join(left, right)
+        } else {
+            (left(), right())
+        };
+        let (c_t, c_i) = (
+            self.config.sah.traversal as f64,
+            self.config.sah.intersection as f64,
+        );
+        let bounds = ls.bounds().union(&rs.bounds());
+        let count = ls.count + rs.count;
+        let area = half_area(&bounds);
+        let split_cost = c_t * area + ls.cost + rs.cost;
+        let leaf_cost = c_i * count as f64 * area;
+        let collapse = count <= self.config.max_leaf_size && leaf_cost <= split_cost;
+        let s = Summary {
+            min: bounds.min,
+            max: bounds.max,
+            first: ls.first,
+            count,
+            nodes: if collapse { 1 } else { 1 + ls.nodes + rs.nodes },
+            cost: if collapse { leaf_cost } else { split_cost },
+            collapse,
+        };
+        out[k as usize - base] = s;
+        s
+    }
+
+    /// The node for child reference `c`, its descendants written depth-first into `slots` (global index
+    /// `slot_base` onwards: the children pair, then the left subtree, then the right), and its depth.
+    fn place(
+        &self,
+        summary: &[Summary],
+        c: u32,
+        slots: &mut [Node],
+        slot_base: u32,
+    ) -> (Node, u32) {
+        if c & LEAF != 0 {
+            let pos = c & !LEAF;
+            return (Node::leaf(&self.sorted_boxes[pos as usize], pos, 1), 0);
+        }
+        let s = &summary[c as usize];
+        if s.collapse {
+            return (Node::leaf(&s.bounds(), s.first, s.count), 0);
+        }
+        let [l, r] = self.inner[c as usize].children;
+        let nodes_of = |c: u32| {
+            if c & LEAF != 0 {
+                1
+            } else {
+                summary[c as usize].nodes
+            }
+        };
+        let left_descendants = nodes_of(l) - 1;
+        let (pair, descendants) = slots.split_at_mut(2);
+        let (left_slots, right_slots) = descendants.split_at_mut(left_descendants as usize);
+        let mut left = || self.place(summary, l, left_slots, slot_base + 2);
+        let mut right = || self.place(summary, r, right_slots, slot_base + 2 + left_descendants);
+        let ((ln, ld), (rn, rd)) = if s.count as usize >= PARALLEL_MIN {
+            parallel::join(left, right)
+        } else {
+            (left(), right())
+        };
+        pair[0] = ln;
+        pair[1] = rn;
+        (Node::interior(&s.bounds(), slot_base), 1 + ld.max(rd))
+    }
+}
+
+/// The canonical node array (depth-first, sibling pairs adjacent, children after parents) and its depth.
+fn layout(inner: &[Inner], sorted_boxes: &[Aabb], config: &BuildConfig) -> (Vec<Node>, u32) {
+    let ctx = Context {
+        inner,
+        sorted_boxes,
+        config,
+    };
+    if inner.is_empty() {
+        return (vec![Node::leaf(&sorted_boxes[0], 0, 1)], 0);
+    }
+    let mut summary = bytemuck::zeroed_vec::<Summary>(inner.len());
+    let root = ctx.summarize(0, 0, sorted_boxes.len() - 1, 0, &mut summary);
+    let mut nodes = bytemuck::zeroed_vec::<Node>(root.nodes as usize);
+    let (root_slot, descendants) = nodes.split_at_mut(1);
+    let (root_node, depth) = ctx.place(&summary, 0, descendants, 1);
+    root_slot[0] = root_node;
+    (nodes, depth)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The obvious recursive construction: split each range after the last key sharing more than the
+    /// range's common prefix with its first key; the internal node over a range split at `g` has its
+    /// children numbered `g` and `g + 1`, as in Karras's numbering.
+    fn reference(codes: &[u64]) -> Vec<Inner> {
+        fn go(codes: &[u64], first: usize, last: usize, id: usize, out: &mut [Option<Inner>]) {
+            let common = delta(codes, first, last as i64);
+            let mut g = first;
+            while g + 1 < last && delta(codes, first, g as i64 + 1) > common {
+                g += 1;
+            }
+            let child = |lo: usize, hi: usize, at: usize| {
+                if lo == hi {
+                    LEAF | at as u32
+                } else {
+                    at as u32
+                }
+            };
+            assert!(out[id].is_none(), "node {id} twice");
+            out[id] = Some(Inner {
+                children: [child(first, g, g), child(g + 1, last, g + 1)],
+            });
+            if g > first {
+                go(codes, first, g, g, out);
+            }
+            if last > g + 1 {
+                go(codes, g + 1, last, g + 1, out);
+            }
+        }
+        let mut out = vec![None; codes.len() - 1];
+        if codes.len() > 1 {
+            go(codes, 0, codes.len() - 1, 0, &mut out);
+        }
+        out.into_iter().map(Option::unwrap).collect()
+    }
+
+    fn splitmix(state: &mut u64) -> u64 {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    #[test]
+    fn karras_matches_the_recursive_reference() {
+        let mut s = 3;
+        for n in [1usize, 2, 3, 4, 5, 17, 100, 1000, 5000] {
+            for modulus in [u64::MAX >> 1, 1 << 20, 13, 2, 1] {
+                let mut codes: Vec<u64> =
+                    (0..n).map(|_| (splitmix(&mut s) >> 1) % modulus).collect();
+                codes.sort_unstable();
+                assert_eq!(
+                    hierarchy(&codes),
+                    reference(&codes),
+                    "n {n} modulus {modulus}"
+                );
+            }
+        }
+    }
+}
