@@ -24,6 +24,8 @@ pub mod layout;
 mod parallel;
 pub mod query;
 pub mod scene;
+#[cfg(test)]
+mod test_rng;
 
 pub use build::{BuildConfig, BuilderKind};
 pub use bvh::{Bvh, BvhStats, Node, Problem, SahCost};

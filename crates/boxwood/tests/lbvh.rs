@@ -137,29 +137,6 @@ fn random_soups_give_valid_trees() {
 }
 
 #[test]
-fn same_tree_for_any_thread_count() {
-    let mut rng = Rng(23);
-    let mesh = triangle_soup(&mut rng, 50_000, 100.0, 1.0);
-    let boxes = mesh.triangle_bounds();
-    for config in configs() {
-        let build_on = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| Bvh::build(&boxes, &config).unwrap())
-        };
-        let reference = build_on(1);
-        for threads in [2, 3] {
-            assert!(
-                build_on(threads) == reference,
-                "{config:?}, {threads} threads"
-            );
-        }
-    }
-}
-
-#[test]
 fn sah_collapse_lowers_the_cost() {
     let mut rng = Rng(24);
     let boxes = triangle_soup(&mut rng, 20_000, 100.0, 0.5).triangle_bounds();

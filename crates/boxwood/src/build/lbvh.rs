@@ -42,14 +42,7 @@ pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) ->
         return Bvh::default();
     }
     let codes = morton::morton63(centroids, &morton::centroid_bounds(centroids));
-    let mut pairs: Vec<Keyed> = codes
-        .iter()
-        .enumerate()
-        .map(|(i, &code)| Keyed {
-            code,
-            index: i as u32,
-        })
-        .collect();
+    let mut pairs = Keyed::from_codes(&codes);
     drop(codes);
     radix_sort::sort(&mut pairs);
     let sorted: Vec<u64> = pairs.iter().map(|p| p.code).collect();

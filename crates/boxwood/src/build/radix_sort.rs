@@ -20,6 +20,20 @@ pub(crate) struct Keyed {
     pub index: u32,
 }
 
+impl Keyed {
+    /// One pair per code, indexed in order.
+    pub fn from_codes(codes: &[u64]) -> Vec<Keyed> {
+        codes
+            .iter()
+            .enumerate()
+            .map(|(i, &code)| Keyed {
+                code,
+                index: i as u32,
+            })
+            .collect()
+    }
+}
+
 #[inline(always)]
 fn digit(code: u64, shift: u32) -> usize {
     ((code >> shift) as usize) & (BUCKETS - 1)
@@ -121,23 +135,8 @@ fn sort_low(bucket: &mut [Keyed], scratch: &mut [Keyed], bits: u32) {
 mod tests {
     use super::*;
 
-    fn splitmix(state: &mut u64) -> u64 {
-        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = *state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
     fn check(codes: Vec<u64>) {
-        let mut pairs: Vec<Keyed> = codes
-            .iter()
-            .enumerate()
-            .map(|(i, &code)| Keyed {
-                code,
-                index: i as u32,
-            })
-            .collect();
+        let mut pairs = Keyed::from_codes(&codes);
         let mut expected = pairs.clone();
         expected.sort_unstable(); // by (code, index): what stability must give
         sort(&mut pairs);
@@ -146,15 +145,15 @@ mod tests {
 
     #[test]
     fn matches_sort_unstable() {
-        let mut s = 7;
+        let mut s = crate::test_rng::TestRng(7);
         for n in [0usize, 1, 2, 255, 256, 257, 1000, 100_000] {
-            check((0..n).map(|_| splitmix(&mut s) >> 1).collect());
+            check((0..n).map(|_| s.next_u64() >> 1).collect());
             // Many duplicates and few distinct digits.
-            check((0..n).map(|_| splitmix(&mut s) % 7).collect());
-            check((0..n).map(|_| (splitmix(&mut s) % 5) << 40).collect());
+            check((0..n).map(|_| s.next_u64() % 7).collect());
+            check((0..n).map(|_| (s.next_u64() % 5) << 40).collect());
             check(vec![42; n]);
             check((0..n as u64).rev().collect());
-            check((0..n).map(|_| splitmix(&mut s)).collect()); // top bit too
+            check((0..n).map(|_| s.next_u64()).collect()); // top bit too
         }
     }
 }

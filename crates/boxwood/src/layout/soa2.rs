@@ -14,7 +14,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::query::{Entry, TraversalStack};
+use crate::query::{any_hit_with, closest_hit_with, Entry, TraversalStack, Traverse};
 use crate::{Aabb, Bvh, Node, Ray};
 
 /// One node: the boxes of its two children and what they are.
@@ -117,33 +117,20 @@ impl Soa2 {
     pub fn closest_hit<H>(
         &self,
         ray: &Ray,
-        mut intersect: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
+        intersect: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
     ) -> Option<(f32, H)> {
-        let mut best = None;
-        let mut t_max = ray.t_max;
-        self.traverse(ray, |slot, id| {
-            if let Some((t, hit)) = intersect(slot, id, t_max) {
-                t_max = t;
-                best = Some((t, hit));
-            }
-            (false, t_max)
-        });
-        best
+        closest_hit_with(self, ray, intersect)
     }
 
     /// As [`Bvh::any_hit`].
     #[inline]
-    pub fn any_hit(&self, ray: &Ray, mut hits: impl FnMut(u32, u32) -> bool) -> bool {
-        let t_max = ray.t_max;
-        let mut found = false;
-        self.traverse(ray, |slot, id| {
-            found = hits(slot, id);
-            (found, t_max)
-        });
-        found
+    pub fn any_hit(&self, ray: &Ray, hits: impl FnMut(u32, u32) -> bool) -> bool {
+        any_hit_with(self, ray, hits)
     }
+}
 
-    /// Near child first; `leaf(slot, id)` returns whether to stop and the current distance limit.
+/// Near child first, as the canonical traversal.
+impl Traverse for Soa2 {
     #[inline(always)]
     fn traverse(&self, ray: &Ray, mut leaf: impl FnMut(u32, u32) -> (bool, f32)) {
         if self.nodes.is_empty() || !ray.is_valid() {
@@ -334,46 +321,15 @@ mod step {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{BuildConfig, Vec3};
-
-    fn rng(state: &mut u64) -> f32 {
-        *state = state.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = *state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    }
+    use crate::test_rng::{slab_cases, TestRng};
+    use crate::BuildConfig;
 
     #[test]
     fn simd_step_equals_scalar_step_and_canonical_slabs() {
-        let mut s = 3u64;
-        let v = |s: &mut u64| Vec3::new(rng(s), rng(s), rng(s));
-        for i in 0..20_000 {
-            let mut d = v(&mut s);
-            match i % 5 {
-                0 => d.x = 0.0,
-                1 => d.y = -0.0,
-                2 => d = Vec3::new(0.0, -0.0, 1.0),
-                _ => {}
-            }
-            if d == Vec3::ZERO {
-                continue;
-            }
-            let a = Aabb::from_points([v(&mut s), v(&mut s)]);
-            let b = Aabb::from_points([v(&mut s), v(&mut s)]);
-            let mut o = v(&mut s) * 2.0;
-            if i % 7 == 0 {
-                o.x = a.min.x;
-            }
-            let ray = Ray::with_range(o, d, if i % 3 == 0 { -1.0 } else { 0.0 }, 10.0);
+        for (i, (ray, a, b, limit)) in slab_cases(3, 20_000).enumerate() {
             let mut node = Soa2Node::zeroed();
             node.set(0, &a, 0, 1);
             node.set(1, &b, 0, 1);
-            let limit = if i % 2 == 0 {
-                10.0
-            } else {
-                rng(&mut s).abs() * 3.0
-            };
             let r = step::SoaRay::new(&ray);
             let got = r.test(&node, ray.t_min, limit);
             assert_eq!(
@@ -391,29 +347,24 @@ mod tests {
 
     #[test]
     fn same_hits_as_the_canonical_tree() {
-        let mut s = 5u64;
+        let mut r = TestRng(5);
         let boxes: Vec<Aabb> = (0..3000)
             .map(|_| {
-                let c = Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s)) * 10.0;
-                Aabb::new(c, c + Vec3::splat(0.2))
+                let c = r.vec3() * 10.0;
+                Aabb::new(c, c + crate::Vec3::splat(0.2))
             })
             .collect();
         for n in [0usize, 1, 2, 3000] {
             let bvh = Bvh::build(&boxes[..n], &BuildConfig::default()).unwrap();
             let soa = Soa2::from_bvh(&bvh);
-            assert_eq!(
-                soa.nodes().len(),
-                if n == 0 {
-                    0
-                } else {
-                    bvh.nodes().len() / 2 + (n == 1) as usize
-                }
-            );
+            let expected_nodes = if n == 0 {
+                0
+            } else {
+                bvh.nodes().len() / 2 + (n == 1) as usize
+            };
+            assert_eq!(soa.nodes().len(), expected_nodes);
             for _ in 0..500 {
-                let ray = Ray::new(
-                    Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s)) * 12.0,
-                    Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s)).normalize(),
-                );
+                let ray = Ray::new(r.vec3() * 12.0, r.vec3().normalize());
                 let test = |_: u32, id: u32, t_max: f32| {
                     let (t, _) = ray.intersect_aabb(&boxes[id as usize])?;
                     (t < t_max).then_some((t, id))

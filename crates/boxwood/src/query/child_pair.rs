@@ -186,47 +186,12 @@ mod sse {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Aabb, Vec3};
-
-    /// Splitmix64 as a float source, so failures reproduce.
-    fn next(state: &mut u64) -> f32 {
-        *state = state.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = *state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    }
+    use crate::test_rng::slab_cases;
 
     #[test]
     fn pair_test_equals_scalar_slabs() {
-        let mut s = 7u64;
-        let v = |s: &mut u64| Vec3::new(next(s), next(s), next(s));
-        for i in 0..20_000 {
-            let mut d = v(&mut s);
-            // Exercise zero and negative-zero components and rays on box faces.
-            match i % 5 {
-                0 => d.x = 0.0,
-                1 => d.y = -0.0,
-                2 => d = Vec3::new(0.0, -0.0, 1.0),
-                _ => {}
-            }
-            if d == Vec3::ZERO {
-                continue;
-            }
-            let a = Aabb::from_points([v(&mut s), v(&mut s)]);
-            let b = Aabb::from_points([v(&mut s), v(&mut s)]);
-            let mut o = v(&mut s) * 2.0;
-            if i % 7 == 0 {
-                o.x = a.min.x;
-            }
-            let t_min = if i % 3 == 0 { -1.0 } else { 0.0 };
-            let ray = Ray::with_range(o, d, t_min, 10.0);
+        for (i, (ray, a, b, limit)) in slab_cases(7, 20_000).enumerate() {
             let pair = [Node::leaf(&a, 0, 1), Node::leaf(&b, u32::MAX - 5, u32::MAX)];
-            let limit = if i % 2 == 0 {
-                10.0
-            } else {
-                next(&mut s).abs() * 3.0
-            };
             let expected = scalar_test(&ray, &pair, limit);
             assert_eq!(
                 PairRay::new(&ray).test(&pair, limit),

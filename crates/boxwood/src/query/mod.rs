@@ -5,4 +5,5 @@ mod ray;
 mod stack;
 
 pub use ray::ClosestHit;
+pub(crate) use ray::{any_hit_with, closest_hit_with, Traverse};
 pub(crate) use stack::{Entry, TraversalStack};

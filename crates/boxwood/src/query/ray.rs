@@ -7,6 +7,47 @@ use crate::{Bvh, Node, Ray};
 /// The closest hit: its distance and what the intersector reported.
 pub type ClosestHit<H> = Option<(f32, H)>;
 
+/// A ray traversal of some tree layout: calls `leaf(slot, id)` for each primitive of each leaf the ray
+/// reaches, stopping when it returns `true` and culling with the distance limit it returns.
+pub(crate) trait Traverse {
+    fn traverse(&self, ray: &Ray, leaf: impl FnMut(u32, u32) -> (bool, f32));
+}
+
+/// Closest hit over any traversal: the leaf test shrinks the limit as hits are found.
+#[inline(always)]
+pub(crate) fn closest_hit_with<H>(
+    tree: &impl Traverse,
+    ray: &Ray,
+    mut intersect: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
+) -> ClosestHit<H> {
+    let mut best = None;
+    let mut t_max = ray.t_max;
+    tree.traverse(ray, |slot, id| {
+        if let Some((t, hit)) = intersect(slot, id, t_max) {
+            t_max = t;
+            best = Some((t, hit));
+        }
+        (false, t_max)
+    });
+    best
+}
+
+/// Any hit over any traversal: stops at the first primitive hit.
+#[inline(always)]
+pub(crate) fn any_hit_with(
+    tree: &impl Traverse,
+    ray: &Ray,
+    mut hits: impl FnMut(u32, u32) -> bool,
+) -> bool {
+    let t_max = ray.t_max;
+    let mut found = false;
+    tree.traverse(ray, |slot, id| {
+        found = hits(slot, id);
+        (found, t_max)
+    });
+    found
+}
+
 /// Entry distance of the ray into a node's box, if it enters before `t_max`.
 #[inline(always)]
 fn slab(ray: &Ray, node: &Node, t_max: f32) -> Option<f32> {
@@ -44,38 +85,23 @@ impl Bvh {
     pub fn closest_hit<H>(
         &self,
         ray: &Ray,
-        mut intersect: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
+        intersect: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
     ) -> ClosestHit<H> {
-        let mut best = None;
-        let mut t_max = ray.t_max;
-        self.traverse(ray, |slot, id| {
-            if let Some((t, hit)) = intersect(slot, id, t_max) {
-                t_max = t;
-                best = Some((t, hit));
-            }
-            (false, t_max)
-        });
-        best
+        closest_hit_with(self, ray, intersect)
     }
 
     /// True when anything is hit within `[ray.t_min, ray.t_max]`; stops at the first hit found.
     /// `hits(slot, id)` tests one primitive over the ray's whole range (see [`Bvh::closest_hit`]).
     #[inline]
-    pub fn any_hit(&self, ray: &Ray, mut hits: impl FnMut(u32, u32) -> bool) -> bool {
-        let t_max = ray.t_max;
-        let mut found = false;
-        self.traverse(ray, |slot, id| {
-            found = hits(slot, id);
-            (found, t_max)
-        });
-        found
+    pub fn any_hit(&self, ray: &Ray, hits: impl FnMut(u32, u32) -> bool) -> bool {
+        any_hit_with(self, ray, hits)
     }
+}
 
-    /// The one ray traversal: near child first, entries farther than the current limit culled when
-    /// popped. `leaf(slot, id)` returns whether to stop and the (possibly shrunk) distance limit.
-    ///
-    /// The inner step is written to avoid unpredictable branches: child order is a conditional move and
-    /// the far child's push always writes and advances the stack by whether both children were hit.
+/// The canonical traversal: near child first, entries farther than the current limit culled when
+/// popped. The inner step is written to avoid unpredictable branches: child order is a conditional move
+/// and the far child's push always writes and advances the stack by whether both children were hit.
+impl Traverse for Bvh {
     #[inline(always)]
     fn traverse(&self, ray: &Ray, mut leaf: impl FnMut(u32, u32) -> (bool, f32)) {
         let nodes = self.nodes();
