@@ -131,8 +131,21 @@ pub fn run(args: &BenchArgs, instances: usize) -> Result<()> {
         args,
         &pools,
         ("instanced", instances, total_triangles),
-        &base,
+        &merge(&base, json!({"tlas_builder": "sah"})),
     );
+    // The same scene over the LBVH's TLAS: what its faster rebuild costs the rays.
+    scene.set_tlas_builder(BuilderKind::Lbvh);
+    scene.commit()?;
+    let full_lbvh = trace_both(
+        &scene,
+        &rays,
+        args,
+        &pools,
+        ("instanced", instances, total_triangles),
+        &merge(&base, json!({"tlas_builder": "lbvh"})),
+    );
+    scene.set_tlas_builder(BuilderKind::BinnedSah);
+    scene.commit()?;
     let flat_count = instances.min((FLATTEN_BUDGET / object.triangle_count().max(1)).max(1));
     let spin = progress::spinner(format!("{}: flattening {flat_count} copies", named.name));
     let flat_mesh = scatter::flatten(object, &placements[..flat_count])?;
@@ -205,6 +218,13 @@ pub fn run(args: &BenchArgs, instances: usize) -> Result<()> {
         println!(
             "incoherent rays, closest / occlusion, Mrays/s with {threads} threads: {:.2} / {:.2} on all {instances} instances",
             full[0], full[1]
+        );
+        println!(
+            "  with the LBVH's TLAS: {:.2} / {:.2} ({:.2}x / {:.2}x the binned SAH's TLAS)",
+            full_lbvh[0],
+            full_lbvh[1],
+            full_lbvh[0] / full[0],
+            full_lbvh[1] / full[1]
         );
         println!(
             "  on {flat_count} copies: instanced {:.2} / {:.2}, flattened {:.2} / {:.2} (flattened built in {:.0} ms): flattened / instanced = {:.2}x",

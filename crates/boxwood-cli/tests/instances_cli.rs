@@ -80,11 +80,12 @@ fn bench_instances_prints_json_lines() {
     // 100 copies of spot flatten without extrapolation, and cost far more than one BLAS.
     assert_eq!(memory["extrapolated"], false);
     assert!(memory["memory_ratio"].as_f64().unwrap() > 30.0, "{memory}");
-    for kind in ["instanced", "flattened"] {
+    // The instanced scene is traced over the binned SAH's TLAS and over the LBVH's.
+    for (kind, count) in [("instanced", 8), ("flattened", 4)] {
         let traces: Vec<_> = lines.iter().filter(|v| v["kind"] == kind).collect();
         assert_eq!(
             traces.len(),
-            4,
+            count,
             "{kind}: closest and occlusion, 1 and all threads"
         );
         assert!(traces
@@ -102,4 +103,13 @@ fn bench_instances_prints_json_lines() {
     };
     let (a, b) = (hits("instanced"), hits("flattened"));
     assert!(a > 1000 && a.abs_diff(b) * 1000 <= a, "{a} vs {b} hits");
+    // Whichever builder made the TLAS, the rays hit the same surfaces.
+    let [sah, lbvh] = ["sah", "lbvh"].map(|builder| {
+        lines
+            .iter()
+            .find(|v| v["tlas_builder"] == builder && v["query"] == "closest")
+            .unwrap()["hits"]
+            .clone()
+    });
+    assert_eq!(sah, lbvh);
 }

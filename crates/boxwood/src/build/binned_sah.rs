@@ -7,7 +7,7 @@
 //! result does not depend on how the work was divided. Nodes no larger than the bin count skip the bins
 //! and take the exact sweep of [`super::small_sweep`], cheaper there and better.
 
-use glam::Vec3A;
+use glam::{Vec3A, Vec3Swizzles};
 
 use super::partition::{partition_by, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
@@ -22,24 +22,33 @@ pub(crate) const MAX_BINS: usize = 32;
 #[cfg(feature = "parallel")]
 const PARALLEL_BINNING_MIN: usize = 1 << 16;
 
+/// A box and a primitive count, in SIMD registers: the bins here and the exact sweep's running bounds.
 #[derive(Clone, Copy)]
-struct Bin {
+pub(crate) struct Bin {
     min: Vec3A,
     max: Vec3A,
     count: u32,
 }
 
 impl Bin {
-    const EMPTY: Bin = Bin {
+    pub(crate) const EMPTY: Bin = Bin {
         min: Vec3A::splat(f32::INFINITY),
         max: Vec3A::splat(f32::NEG_INFINITY),
         count: 0,
     };
 
     #[inline(always)]
-    fn half_area(&self) -> f32 {
+    pub(crate) fn half_area(&self) -> f32 {
         let e = (self.max - self.min).max(Vec3A::ZERO);
-        e.x * e.y + e.y * e.z + e.z * e.x
+        // xy + yz + zx, summed in that order, without extracting lanes one by one.
+        (e * e.yzx()).element_sum()
+    }
+
+    #[inline(always)]
+    pub(crate) fn add(&mut self, p: &PrimRef) {
+        self.min = self.min.min(p.min);
+        self.max = self.max.max(p.max);
+        self.count += 1;
     }
 
     #[inline(always)]
@@ -47,6 +56,16 @@ impl Bin {
         self.min = self.min.min(o.min);
         self.max = self.max.max(o.max);
         self.count += o.count;
+    }
+}
+
+/// The bins of the three axes, `[axis][bin]`; fixed-size rows so that a bin index masked below
+/// [`MAX_BINS`] needs no bounds check in the binning loop.
+pub(crate) struct Bins([[Bin; MAX_BINS]; 3]);
+
+impl Default for Bins {
+    fn default() -> Self {
+        Bins([[Bin::EMPTY; MAX_BINS]; 3])
     }
 }
 
@@ -62,12 +81,24 @@ struct BinMap {
     origin: Vec3A,
     scale: Vec3A,
     last: f32,
+    count: usize,
 }
 
 /// 2^23: adding it to a float in `[0, 2^23)` leaves the nearest integer in the low mantissa bits.
 const ROUNDING_MAGIC: f32 = 8_388_608.0;
 
 impl BinMap {
+    /// `count` bins over the centroid bounds' extent on each axis.
+    fn new(bounds: &RunBounds, extent: Vec3A, count: usize) -> Self {
+        BinMap {
+            origin: bounds.centroid_min,
+            // Slightly fewer than `count` bins' worth so the maximum centroid falls in the last bin.
+            scale: Vec3A::splat(count as f32 * (1.0 - 1e-6)) / extent,
+            last: (count - 1) as f32,
+            count,
+        }
+    }
+
     #[inline(always)]
     fn bins(&self, c: Vec3A) -> [usize; 3] {
         // maxps returns its second operand for a NaN first one (0 * inf on a flat axis): bin 0.
@@ -75,7 +106,7 @@ impl BinMap {
         let clamped = shifted.max(Vec3A::ZERO).min(Vec3A::splat(self.last));
         (clamped + Vec3A::splat(ROUNDING_MAGIC))
             .to_array()
-            .map(|f| (f.to_bits() & 0xff) as usize)
+            .map(|f| (f.to_bits() as usize) & (MAX_BINS - 1))
     }
 
     /// The bin on one axis, computed exactly as [`BinMap::bins`] does.
@@ -83,7 +114,7 @@ impl BinMap {
     fn bin(&self, c: f32, axis: usize) -> usize {
         let shifted = (c - self.origin[axis]) * self.scale[axis] - 0.5;
         let clamped = min_num(max_num(shifted, 0.0), self.last);
-        ((clamped + ROUNDING_MAGIC).to_bits() & 0xff) as usize
+        ((clamped + ROUNDING_MAGIC).to_bits() as usize) & (MAX_BINS - 1)
     }
 }
 
@@ -91,11 +122,10 @@ pub(crate) struct BinnedSah {
     bins: usize,
 }
 
-/// Working memory of one build task, reused node after node: the bins of the three axes
-/// (`axis * bins + i`) and room to reorder a small node.
+/// Working memory of one build task, reused node after node: the bins and room to reorder a small node.
 #[derive(Default)]
 pub(crate) struct SahScratch {
-    bins: Vec<Bin>,
+    bins: Bins,
     prims: Vec<PrimRef>,
 }
 
@@ -103,81 +133,121 @@ impl BinnedSah {
     pub fn new(config: &BuildConfig) -> Self {
         Self { bins: config.bins }
     }
+}
 
-    /// Bins a run into `bins` (`3 * bins` entries on return).
-    fn bin_run(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
-        let nb = self.bins;
-        bins.clear();
-        bins.resize(3 * nb, Bin::EMPTY);
-        for p in prims {
-            let [x, y, z] = map.bins(p.centroid.into());
-            for (axis, i) in [x, y, z].into_iter().enumerate() {
-                if let Some(bin) = bins.get_mut(axis * nb + i) {
-                    bin.min = bin.min.min(p.min);
-                    bin.max = bin.max.max(p.max);
-                    bin.count += 1;
+/// The cheapest bin boundary of a node, and the map that found it: [`BinnedSplit::partition`] applies it.
+pub(crate) struct BinnedSplit {
+    map: BinMap,
+    axis: usize,
+    /// The first bin on the right.
+    boundary: usize,
+    /// Half area times primitive count, summed over both sides.
+    pub cost: f32,
+}
+
+impl BinnedSplit {
+    /// Bins `prims` (whose bounds are `bounds`) into `count` bins per axis, `bins` as working memory,
+    /// and returns the cheapest boundary; `None` when every centroid coincides or no boundary leaves
+    /// primitives on both sides.
+    pub fn find(
+        prims: &[PrimRef],
+        bounds: &RunBounds,
+        count: usize,
+        bins: &mut Bins,
+    ) -> Option<Self> {
+        let extent = bounds.centroid_max - bounds.centroid_min;
+        if extent.cmple(Vec3A::ZERO).all() {
+            return None;
+        }
+        let map = BinMap::new(bounds, extent, count);
+        bin(&map, prims, bins);
+        let (axis, boundary, cost) = best_boundary(count, bins, extent)?;
+        Some(Self {
+            map,
+            axis,
+            boundary,
+            cost,
+        })
+    }
+
+    /// Moves the primitives left of the boundary to the front.
+    pub fn partition(&self, prims: &mut [PrimRef]) -> Option<Partition> {
+        let (map, axis) = (&self.map, self.axis);
+        partition_by(prims, |p| map.bin(p.centroid[axis], axis) < self.boundary)
+    }
+}
+
+/// Bins a run into the first `map.count` bins of each axis.
+fn bin_run(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
+    for row in &mut bins.0 {
+        row[..map.count].fill(Bin::EMPTY);
+    }
+    let [xs, ys, zs] = &mut bins.0;
+    for p in prims {
+        let [x, y, z] = map.bins(p.centroid.into());
+        xs[x].add(p);
+        ys[y].add(p);
+        zs[z].add(p);
+    }
+}
+
+fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
+    #[cfg(feature = "parallel")]
+    if prims.len() >= PARALLEL_BINNING_MIN {
+        use rayon::prelude::*;
+        let merged = prims
+            .par_chunks(1 << 14)
+            .map(|chunk| {
+                let mut own = Box::<Bins>::default();
+                bin_run(map, chunk, &mut own);
+                own
+            })
+            .reduce_with(|mut a, b| {
+                for (a, b) in a.0.iter_mut().zip(&b.0) {
+                    a.iter_mut().zip(b).for_each(|(a, b)| a.merge(b));
                 }
-            }
+                a
+            });
+        if let Some(merged) = merged {
+            *bins = *merged;
         }
+        return;
     }
+    bin_run(map, prims, bins)
+}
 
-    fn bin(&self, map: &BinMap, prims: &[PrimRef], bins: &mut Vec<Bin>) {
-        #[cfg(feature = "parallel")]
-        if prims.len() >= PARALLEL_BINNING_MIN {
-            use rayon::prelude::*;
-            let merged = prims
-                .par_chunks(1 << 14)
-                .map(|chunk| {
-                    let mut own = Vec::new();
-                    self.bin_run(map, chunk, &mut own);
-                    own
-                })
-                .reduce_with(|mut a, b| {
-                    a.iter_mut().zip(&b).for_each(|(a, b)| a.merge(b));
-                    a
-                });
-            if let Some(merged) = merged {
-                *bins = merged;
-            }
-            return;
+/// The cheapest boundary between `nb` bins: `(axis, bin, cost)`, splitting before `bin`, the cost in
+/// units of half area times primitive count.
+fn best_boundary(nb: usize, bins: &Bins, extent: Vec3A) -> Option<(usize, usize, f32)> {
+    let mut best: Option<(usize, usize, f32)> = None;
+    for axis in 0..3 {
+        if extent[axis] <= 0.0 {
+            continue;
         }
-        self.bin_run(map, prims, bins)
-    }
-
-    /// The cheapest bin boundary: `(axis, bin, cost)`, splitting before `bin`, the cost in units of
-    /// half area times primitive count.
-    fn best_boundary(&self, bins: &[Bin], extent: Vec3A) -> Option<(usize, usize, f32)> {
-        let nb = self.bins;
-        let mut best: Option<(usize, usize, f32)> = None;
-        for axis in 0..3 {
-            if extent[axis] <= 0.0 {
+        let row = &bins.0[axis][..nb];
+        // right_area[i], right_count[i]: of bins i.. .
+        let mut right_area = [0.0f32; MAX_BINS];
+        let mut right_count = [0u32; MAX_BINS];
+        let mut acc = Bin::EMPTY;
+        for i in (1..nb).rev() {
+            acc.merge(&row[i]);
+            right_area[i] = acc.half_area();
+            right_count[i] = acc.count;
+        }
+        let mut left = Bin::EMPTY;
+        for i in 1..nb {
+            left.merge(&row[i - 1]);
+            let (nl, nr) = (left.count, right_count[i]);
+            if nl == 0 || nr == 0 {
                 continue;
             }
-            let row = &bins[axis * nb..(axis + 1) * nb];
-            // right_area[i], right_count[i]: of bins i.. .
-            let mut right_area = [0.0f32; MAX_BINS];
-            let mut right_count = [0u32; MAX_BINS];
-            let mut acc = Bin::EMPTY;
-            for i in (1..nb).rev() {
-                acc.merge(&row[i]);
-                right_area[i] = acc.half_area();
-                right_count[i] = acc.count;
-            }
-            let mut left = Bin::EMPTY;
-            for i in 1..nb {
-                left.merge(&row[i - 1]);
-                let (nl, nr) = (left.count, right_count[i]);
-                if nl == 0 || nr == 0 {
-                    continue;
-                }
-                let c = left.half_area() * nl as f32 + right_area[i] * nr as f32;
-                if best.is_none_or(|b| c < b.2) {
-                    best = Some((axis, i, c));
-                }
+            let c = left.half_area() * nl as f32 + right_area[i] * nr as f32;
+            if best.is_none_or(|b| c < b.2) {
+                best = Some((axis, i, c));
             }
         }
-        best
     }
+    best
 }
 
 impl SplitRule for BinnedSah {
@@ -191,7 +261,6 @@ impl SplitRule for BinnedSah {
         scratch: &mut SahScratch,
     ) -> Decision {
         let n = prims.len();
-        let centroids = node.bounds;
         // Costs are compared un-normalised (multiplied by the node's half area) so that a node of zero
         // area gives no NaN.
         let area = node.bounds.bounds().half_area();
@@ -215,25 +284,14 @@ impl SplitRule for BinnedSah {
                 right: RunBounds::of(right),
             });
         }
-        let extent = centroids.centroid_max - centroids.centroid_min;
-        if extent.cmple(Vec3A::ZERO).all() {
-            return Decision::NoSplit;
-        }
-        let nb = self.bins;
-        let map = BinMap {
-            origin: centroids.centroid_min,
-            // Slightly fewer than `nb` bins' worth so the maximum centroid falls in the last bin.
-            scale: Vec3A::splat(nb as f32 * (1.0 - 1e-6)) / extent,
-            last: (nb - 1) as f32,
-        };
-        self.bin(&map, prims, &mut scratch.bins);
-        let Some((axis, split, cost)) = self.best_boundary(&scratch.bins, extent) else {
+        let Some(split) = BinnedSplit::find(prims, &node.bounds, self.bins, &mut scratch.bins)
+        else {
             return Decision::NoSplit;
         };
-        if worth_a_leaf(cost) {
+        if worth_a_leaf(split.cost) {
             return Decision::Leaf;
         }
-        match partition_by(prims, |p| map.bin(p.centroid[axis], axis) < split) {
+        match split.partition(prims) {
             Some(p) => Decision::Split(p),
             None => Decision::NoSplit,
         }

@@ -11,6 +11,7 @@ mod hlbvh;
 mod lbvh;
 mod median;
 pub mod morton;
+mod one_per_leaf;
 mod partition;
 mod ploc;
 mod preset;
@@ -114,6 +115,10 @@ pub struct BuildConfig {
     /// Bins per axis for the binned SAH, 2 to 32.
     pub bins: usize,
     /// No leaf holds more primitives than this (1 to 255). The SAH may stop splitting earlier.
+    ///
+    /// With 1 the binned SAH takes a builder of its own (a scene's top level is built so): every node
+    /// is written where it stays and small nodes are binned with fewer bins instead of swept exactly,
+    /// about 1.5x faster for a SAH cost within a few per cent.
     pub max_leaf_size: u32,
     /// Depth guard: below this depth nodes split at the count median, which bounds the depth by
     /// `max_depth + log2(primitives)` whatever the input.
@@ -249,6 +254,9 @@ impl Bvh {
         }
         let mut bvh = match config.builder {
             BuilderKind::Median => top_down::build(&median::MedianSplit, boxes, centroids, config),
+            BuilderKind::BinnedSah if config.max_leaf_size == 1 => {
+                one_per_leaf::build(boxes, centroids, config)
+            }
             BuilderKind::BinnedSah => top_down::build(
                 &binned_sah::BinnedSah::new(config),
                 boxes,

@@ -14,12 +14,6 @@ pub(crate) struct PrimRef {
     pub id: u32,
 }
 
-impl PrimRef {
-    pub fn bounds(&self) -> Aabb {
-        Aabb::new(self.min.into(), self.max.into())
-    }
-}
-
 /// Box and centroid bounds of a run of primitives, grown together in one pass.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RunBounds {
@@ -65,6 +59,7 @@ impl RunBounds {
         b
     }
 
+    #[allow(dead_code)]
     pub fn bounds(&self) -> Aabb {
         Aabb::new(self.min.into(), self.max.into())
     }

@@ -4,9 +4,8 @@
 //! rather than the best bin boundary. Orders are sorted as small index arrays and applied once, so the
 //! 48-byte records move only for the winning axis.
 
-use super::binned_sah::MAX_BINS;
+use super::binned_sah::{Bin, MAX_BINS};
 use super::prim_ref::PrimRef;
-use crate::Aabb;
 
 /// The best split found: along `axis`, the first `left_count` primitives in centroid order, at `cost`
 /// (half area times primitive count).
@@ -35,12 +34,38 @@ fn sortable_bits(f: f32) -> u32 {
     }
 }
 
+fn half_area(p: &PrimRef) -> f32 {
+    let mut b = Bin::EMPTY;
+    b.add(p);
+    b.half_area()
+}
+
+/// Two primitives have one split: what the sweep below finds for them (x wins the tie between axes,
+/// the pair in x-centroid order), without sorting three times. Every node just above the leaves of a
+/// tree with one primitive per leaf (a TLAS) is one of these.
+fn pair_split(prims: &[PrimRef]) -> SmallSplit {
+    let mut order = [0u8; MAX_BINS];
+    if sortable_bits(prims[1].centroid.x) < sortable_bits(prims[0].centroid.x) {
+        order[0] = 1;
+    } else {
+        order[1] = 1;
+    }
+    SmallSplit {
+        left_count: 1,
+        cost: prims.iter().map(half_area).sum(),
+        order,
+    }
+}
+
 /// The cheapest split over every axis and position of 2 to [`MAX_BINS`] primitives. Equal centroids
 /// keep their current order, and equal costs go to the more balanced split, which keeps trees over
 /// coincident boxes shallow.
 pub(crate) fn best_split(prims: &[PrimRef]) -> SmallSplit {
     let n = prims.len();
     debug_assert!((2..=MAX_BINS).contains(&n));
+    if n == 2 {
+        return pair_split(prims);
+    }
     let balance = |k: usize| k.abs_diff(n / 2);
     let mut right_area = [0.0f32; MAX_BINS];
     let mut identity = [0u8; MAX_BINS];
@@ -66,15 +91,15 @@ pub(crate) fn best_split(prims: &[PrimRef]) -> SmallSplit {
         for (o, key) in order[..n].iter_mut().zip(&keys) {
             *o = *key as u8;
         }
-        let bounds = |k: usize| prims[order[k] as usize].bounds();
-        let mut acc = Aabb::EMPTY;
+        let prim = |k: usize| &prims[order[k] as usize];
+        let mut acc = Bin::EMPTY;
         for i in (1..n).rev() {
-            acc.grow_aabb(&bounds(i));
+            acc.add(prim(i));
             right_area[i] = acc.half_area();
         }
-        let mut left = Aabb::EMPTY;
+        let mut left = Bin::EMPTY;
         for (i, right) in right_area.iter().enumerate().take(n).skip(1) {
-            left.grow_aabb(&bounds(i - 1));
+            left.add(prim(i - 1));
             let cost = left.half_area() * i as f32 + right * (n - i) as f32;
             if cost < best.cost || (cost == best.cost && balance(i) < balance(best.left_count)) {
                 best = SmallSplit {

@@ -16,7 +16,7 @@ use crate::{parallel, Aabb, Bvh, Node};
 
 /// Below this many primitives a subtree is built by one thread: splitting work finer costs more than it
 /// gains.
-const PARALLEL_SUBTREE_MIN: usize = 4096;
+pub(crate) const PARALLEL_SUBTREE_MIN: usize = 4096;
 
 /// What a builder decides for one node.
 pub(crate) enum Decision {
@@ -57,17 +57,7 @@ pub(crate) fn build<R: SplitRule>(
     if n == 0 {
         return Bvh::default();
     }
-    let mut prims: Vec<PrimRef> = boxes
-        .iter()
-        .zip(centroids)
-        .enumerate()
-        .map(|(id, (b, c))| PrimRef {
-            min: b.min.into(),
-            max: b.max.into(),
-            centroid: *c,
-            id: id as u32,
-        })
-        .collect();
+    let mut prims = prim_refs(boxes, centroids);
     let root = NodeInfo {
         bounds: run_bounds(&prims),
         depth: 0,
@@ -87,7 +77,22 @@ pub(crate) fn build<R: SplitRule>(
     Bvh::from_parts_unchecked(nodes, prim_indices, depth)
 }
 
-fn run_bounds(prims: &[PrimRef]) -> RunBounds {
+/// The builders' records of primitives `0..n`, in input order.
+pub(crate) fn prim_refs(boxes: &[Aabb], centroids: &[Vec3]) -> Vec<PrimRef> {
+    boxes
+        .iter()
+        .zip(centroids)
+        .enumerate()
+        .map(|(id, (b, c))| PrimRef {
+            min: b.min.into(),
+            max: b.max.into(),
+            centroid: *c,
+            id: id as u32,
+        })
+        .collect()
+}
+
+pub(crate) fn run_bounds(prims: &[PrimRef]) -> RunBounds {
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
