@@ -1,9 +1,12 @@
 //! numpy input: any array-like of shape `(n, 3)`, float32 or float64 (other real dtypes converted),
 //! strided or not; index arrays of any integer dtype. Errors name the argument and the expected shape.
+//! And numpy output: result columns from vectors.
 
+use boxwood::Aabb;
 use glam::Vec3;
 use numpy::{
-    Element, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+    Element, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 
@@ -19,13 +22,49 @@ fn rows_of_three<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py
         .cast_into::<PyUntypedArray>()
         .map_err(|_| errors::value(format!("{name} must be an array of shape (n, 3)")))?;
     if array.ndim() != 2 || array.shape()[1] != 3 {
-        let dims: Vec<String> = array.shape().iter().map(ToString::to_string).collect();
-        return Err(errors::value(format!(
-            "{name} must have shape (n, 3), got ({})",
-            dims.join(", ") + if dims.len() == 1 { "," } else { "" }
-        )));
+        return Err(shape_error(name, "(n, 3)", array.shape()));
     }
     Ok(array)
+}
+
+/// "`name` must have shape `expected`, got (...)", the shape written as Python writes it.
+pub fn shape_error(name: &str, expected: &str, shape: &[usize]) -> PyErr {
+    let dims: Vec<String> = shape.iter().map(ToString::to_string).collect();
+    errors::value(format!(
+        "{name} must have shape {expected}, got ({})",
+        dims.join(", ") + if dims.len() == 1 { "," } else { "" }
+    ))
+}
+
+/// The error for an array that does not hold real numbers.
+fn not_real(name: &str, dtype: impl std::fmt::Display) -> PyErr {
+    errors::value(format!(
+        "{name} must hold real numbers (float32 or float64), got dtype {dtype}"
+    ))
+}
+
+/// Any real array-like as float64 values in C order, with its shape: for the inputs that are not rows
+/// of three (boxes, radii, transforms), whose callers check the shape.
+pub fn f64_values(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let np = numpy::get_array_module(obj.py())?;
+    let array = np
+        .getattr("asarray")?
+        .call1((obj,))
+        .map_err(|e| errors::value(format!("{name} must be an array of real numbers: {e}")))?
+        .cast_into::<PyUntypedArray>()
+        .map_err(|_| errors::value(format!("{name} must be an array of real numbers")))?;
+    if !matches!(array.dtype().kind(), b'f' | b'i' | b'u') {
+        return Err(not_real(name, array.dtype()));
+    }
+    let shape = array.shape().to_vec();
+    let values = np
+        .getattr("ascontiguousarray")?
+        .call1((array, "float64"))?
+        .cast_into::<PyArrayDyn<f64>>()
+        .map_err(|e| errors::value(format!("{name}: {e}")))?
+        .to_vec()
+        .map_err(|e| errors::value(format!("{name}: {e}")))?;
+    Ok((shape, values))
 }
 
 /// The rows of a `(n, 3)` array of element type `T`, each mapped by `f`.
@@ -63,9 +102,7 @@ pub fn vec3s(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
     }
     if !dtype.is_equiv_to(&numpy::dtype::<f64>(obj.py())) {
         if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
-            return Err(errors::value(format!(
-                "{name} must hold real numbers (float32 or float64), got dtype {dtype}"
-            )));
+            return Err(not_real(name, dtype));
         }
         let converted = array.call_method1("astype", ("float64",))?;
         return vec3s(&converted, name);
@@ -73,6 +110,20 @@ pub fn vec3s(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
     rows(&array, name, |[x, y, z]: [f64; 3]| {
         Vec3::new(x as f32, y as f32, z as f32)
     })
+}
+
+/// Boxes from `(n, 2, 3)` (minimum and maximum corners) or `(n, 6)` (`min_x, min_y, min_z,
+/// max_x, max_y, max_z`) arrays.
+pub fn boxes(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Aabb>> {
+    let (shape, values) = f64_values(obj, name)?;
+    if !matches!(shape.as_slice(), [_, 2, 3] | [_, 6]) {
+        return Err(shape_error(name, "(n, 2, 3) or (n, 6)", &shape));
+    }
+    let corner = |c: &[f64]| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
+    Ok(values
+        .chunks_exact(6)
+        .map(|b| Aabb::new(corner(&b[..3]), corner(&b[3..])))
+        .collect())
 }
 
 /// Triangle indices: `(m, 3)`, any integer dtype, every index in `0 ..= u32::MAX` (the range against
@@ -113,4 +164,25 @@ pub fn limit(value: f64, name: &str) -> PyResult<f32> {
         return Err(errors::value(format!("{name} must be a number, not NaN")));
     }
     Ok(value as f32)
+}
+
+/// A result column.
+pub fn column<T: Element>(py: Python<'_>, v: Vec<T>) -> Py<PyArray1<T>> {
+    PyArray1::from_vec(py, v).unbind()
+}
+
+/// A `(n, width)` result from its values row after row.
+pub fn rows_of<T: Element>(
+    py: Python<'_>,
+    flat: Vec<T>,
+    width: usize,
+) -> PyResult<Py<PyArray2<T>>> {
+    let n = flat.len() / width;
+    Ok(PyArray1::from_vec(py, flat).reshape([n, width])?.unbind())
+}
+
+/// The entries per row of a CSR result, from its offsets: `diff(offsets)`.
+pub fn counts<'py>(py: Python<'py>, offsets: &Py<PyArray1<i64>>) -> Bound<'py, PyArray1<i64>> {
+    let offsets = offsets.bind(py).to_vec().unwrap_or_default();
+    PyArray1::from_vec(py, offsets.windows(2).map(|w| w[1] - w[0]).collect())
 }

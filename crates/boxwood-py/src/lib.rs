@@ -2,7 +2,8 @@
 //!
 //! One file per Python class or concern: `mesh.rs` (`Mesh`, `load`), `mesh_bvh.rs` (`MeshBVH`: build,
 //! stats, bytes, pickling, and the method table), `rays.rs` (ray queries and their result classes),
-//! `contains.rs` (inside tests); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
+//! `contains.rs` (inside tests), `proximity.rs` (closest points, signed distance), `overlap.rs` (boxes,
+//! spheres, triangle pairs); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
 //! on a pool of the requested size, `errors.rs` maps Rust errors to Python exceptions.
 
 mod arrays;
@@ -10,6 +11,8 @@ mod contains;
 mod errors;
 mod mesh;
 mod mesh_bvh;
+mod overlap;
+mod proximity;
 mod rays;
 mod threads;
 
@@ -22,6 +25,8 @@ fn _boxwood(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh_bvh::PyMeshBvh>()?;
     m.add_class::<rays::RayHits>()?;
     m.add_class::<rays::AllRayHits>()?;
+    m.add_class::<proximity::ClosestPoints>()?;
+    m.add_class::<overlap::Overlaps>()?;
     m.add_function(wrap_pyfunction!(mesh::load, m)?)?;
     Ok(())
 }

@@ -1,9 +1,10 @@
 //! Ray queries from numpy arrays: closest hit, any hit, every hit, and their result classes.
 
 use boxwood::{Hit, MeshBvh, Ray, TriangleMesh};
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
+use crate::arrays::{column, rows_of};
 use crate::{arrays, errors, threads};
 
 /// The rays of a call: origins and directions `(n, 3)`, one `[t_min, t_max]` for all.
@@ -150,8 +151,7 @@ impl AllRayHits {
     /// The number of hits of each ray, int64 `(n,)`.
     #[getter]
     fn counts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        let offsets = self.offsets.bind(py).to_vec().unwrap_or_default();
-        PyArray1::from_vec(py, offsets.windows(2).map(|w| w[1] - w[0]).collect())
+        arrays::counts(py, &self.offsets)
     }
 
     fn __len__(&self) -> usize {
@@ -161,15 +161,6 @@ impl AllRayHits {
     fn __repr__(&self) -> String {
         format!("boxwood.AllRayHits({} rays, {} hits)", self.rays, self.hits)
     }
-}
-
-fn column<'py, T: numpy::Element>(py: Python<'py>, v: Vec<T>) -> Py<PyArray1<T>> {
-    PyArray1::from_vec(py, v).unbind()
-}
-
-fn normals(py: Python<'_>, flat: Vec<f32>) -> PyResult<Py<PyArray2<f32>>> {
-    let n = flat.len() / 3;
-    Ok(PyArray1::from_vec(py, flat).reshape([n, 3])?.unbind())
 }
 
 pub fn intersect(
@@ -194,7 +185,7 @@ pub fn intersect(
         prim: column(py, columns.prim),
         u: column(py, columns.u),
         v: column(py, columns.v),
-        normal: normals(py, columns.normal)?,
+        normal: rows_of(py, columns.normal, 3)?,
     })
 }
 
@@ -240,6 +231,6 @@ pub fn intersect_all(
         prim: column(py, columns.prim),
         u: column(py, columns.u),
         v: column(py, columns.v),
-        normal: normals(py, columns.normal)?,
+        normal: rows_of(py, columns.normal, 3)?,
     })
 }

@@ -122,3 +122,52 @@ def bunny() -> boxwood.Mesh:
 @pytest.fixture(scope="session")
 def spot() -> boxwood.Mesh:
     return boxwood.load(real_mesh_path("spot"))
+
+
+def brute_point_distances(vertices, faces, points) -> np.ndarray:
+    """The distance from every point to every triangle in float64, (points, triangles): to the plane
+    where the point projects inside the triangle, else to the nearest of its three edges."""
+    tri = np.asarray(vertices, np.float64)[np.asarray(faces)][None]  # (1, m, 3, 3)
+    p = np.asarray(points, np.float64)[:, None, :]  # (n, 1, 3)
+    v0, e0, e1 = tri[..., 0, :], tri[..., 1, :] - tri[..., 0, :], tri[..., 2, :] - tri[..., 0, :]
+    w = p - v0
+    d00, d01, d11 = (e0 * e0).sum(-1), (e0 * e1).sum(-1), (e1 * e1).sum(-1)
+    d20, d21 = (w * e0).sum(-1), (w * e1).sum(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = d00 * d11 - d01 * d01
+        b1, b2 = (d11 * d20 - d01 * d21) / denom, (d00 * d21 - d01 * d20) / denom
+        normal = np.cross(e0, e1)
+        plane = np.abs((w * normal).sum(-1)) / np.linalg.norm(normal, axis=-1)
+    inside = (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1)
+
+    def segment(a, b):
+        ab = b - a
+        t = np.clip(((p - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-300), 0, 1)
+        return np.linalg.norm(p - a - t[..., None] * ab, axis=-1)
+
+    corners = [tri[..., k, :] for k in range(3)]
+    edges = np.minimum.reduce([segment(corners[k], corners[(k + 1) % 3]) for k in range(3)])
+    return np.where(inside, plane, edges)
+
+
+def brute_triangle_pairs(vertices_a, faces_a, vertices_b, faces_b) -> tuple[np.ndarray, np.ndarray]:
+    """Which triangles of a and b intersect, (triangles of a, triangles of b), and which pairs are too
+    close to call. For triangles in general position (not coplanar) two triangles intersect exactly when
+    an edge of one crosses the other: each edge is a ray with t in [0, 1] against every triangle."""
+
+    def edges_against(v_edges, f_edges, v_tris, f_tris):
+        corners = np.asarray(v_edges, np.float64)[np.asarray(f_edges)]  # (m, 3, 3)
+        origins = corners.reshape(-1, 3)
+        directions = np.roll(corners, -1, axis=1).reshape(-1, 3) - origins
+        _, margin, hit = brute_hits(v_tris, f_tris, origins, directions, 0.0, 1.0)
+        m = len(f_edges)
+        return hit.reshape(m, 3, -1).any(1), (np.abs(margin) < 1e-6).reshape(m, 3, -1).any(1)
+
+    hit_ab, near_ab = edges_against(vertices_a, faces_a, vertices_b, faces_b)
+    hit_ba, near_ba = edges_against(vertices_b, faces_b, vertices_a, faces_a)
+    return hit_ab | hit_ba.T, near_ab | near_ba.T
+
+
+def csr_sets(offsets, prim) -> list[set[int]]:
+    """The entries of each row of a CSR result, as sets."""
+    return [set(prim[offsets[i]:offsets[i + 1]].tolist()) for i in range(len(offsets) - 1)]

@@ -55,6 +55,39 @@ impl ClosedMesh {
     /// Degenerate (zero-area) triangles count for the closedness check but add no normal; near an edge
     /// whose other face is degenerate the sign rests on the one face that has a normal.
     pub fn new(mesh: &TriangleMesh, config: &BuildConfig) -> Result<Self, Error> {
+        Self::with_bvh(mesh, || MeshBvh::new(mesh, config))
+    }
+
+    /// [`ClosedMesh::new`] over a BVH already built over `mesh` (in any layout), which it keeps:
+    /// no second build. An error when `bvh` covers a different number of triangles than `mesh` has.
+    ///
+    /// ```
+    /// use boxwood::{scene::ClosedMesh, BuildConfig, Layout, MeshBvh, TriangleMesh, Vec3};
+    /// let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+    /// let mesh = TriangleMesh::new(positions, vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]).unwrap();
+    /// let bvh = MeshBvh::with_layout(&mesh, &BuildConfig::default(), Layout::Bvh2).unwrap();
+    /// let closed = ClosedMesh::from_mesh_bvh(&mesh, bvh.clone()).unwrap();
+    /// assert_eq!(closed.mesh_bvh().layout(), Layout::Bvh2);
+    /// assert!(closed.contains(Vec3::splat(0.1)));
+    /// // A BVH over another mesh is refused.
+    /// let one = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+    /// assert!(ClosedMesh::from_mesh_bvh(&one, bvh).is_err());
+    /// ```
+    pub fn from_mesh_bvh(mesh: &TriangleMesh, bvh: MeshBvh) -> Result<Self, Error> {
+        if bvh.triangle_count() != mesh.triangle_count() {
+            return Err(Error::PrimitiveCountMismatch {
+                primitives: bvh.triangle_count(),
+                triangles: mesh.triangle_count(),
+            });
+        }
+        Self::with_bvh(mesh, || Ok(bvh))
+    }
+
+    /// The closedness check and the pseudo-normals, then `bvh` (only once the mesh passed).
+    fn with_bvh(
+        mesh: &TriangleMesh,
+        bvh: impl FnOnce() -> Result<MeshBvh, Error>,
+    ) -> Result<Self, Error> {
         let corners = mesh.indices().to_vec();
         let distinct = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[2] != t[0];
         let mut across: HashMap<(u32, u32), u32> = HashMap::with_capacity(corners.len() * 3);
@@ -102,7 +135,7 @@ impl ClosedMesh {
             volume += p.dot(q.cross(r));
         }
         Ok(Self {
-            bvh: MeshBvh::new(mesh, config)?,
+            bvh: bvh()?,
             corners,
             face_normals,
             edge_normals,
