@@ -186,3 +186,13 @@ pub fn counts<'py>(py: Python<'py>, offsets: &Py<PyArray1<i64>>) -> Bound<'py, P
     let offsets = offsets.bind(py).to_vec().unwrap_or_default();
     PyArray1::from_vec(py, offsets.windows(2).map(|w| w[1] - w[0]).collect())
 }
+
+/// Which entries of a result found something: `prim >= 0` (a numpy bool array).
+pub fn found<'py>(py: Python<'py>, prim: &Py<PyArray1<i64>>) -> PyResult<Bound<'py, PyAny>> {
+    prim.bind(py).call_method1("__ge__", (0,))
+}
+
+/// How many entries of a result found something.
+pub fn found_count(py: Python<'_>, prim: &Py<PyArray1<i64>>) -> PyResult<usize> {
+    found(py, prim)?.call_method0("sum")?.extract()
+}

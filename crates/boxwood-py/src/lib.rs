@@ -3,10 +3,11 @@
 //! One file per Python class or concern: `mesh.rs` (`Mesh`, `load`), `mesh_bvh.rs` (`MeshBVH`: build,
 //! stats, bytes, pickling, and the method table), `rays.rs` (ray queries and their result classes),
 //! `contains.rs` (inside tests), `proximity.rs` (closest points, signed distance), `overlap.rs` (boxes,
-//! spheres, triangle pairs); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
+//! spheres, triangle pairs), `broad_phase.rs` (`BroadPhase`); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
 //! on a pool of the requested size, `errors.rs` maps Rust errors to Python exceptions.
 
 mod arrays;
+mod broad_phase;
 mod contains;
 mod errors;
 mod mesh;
@@ -27,6 +28,8 @@ fn _boxwood(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<rays::AllRayHits>()?;
     m.add_class::<proximity::ClosestPoints>()?;
     m.add_class::<overlap::Overlaps>()?;
+    m.add_class::<broad_phase::PyBroadPhase>()?;
+    m.add_class::<broad_phase::PairEvents>()?;
     m.add_function(wrap_pyfunction!(mesh::load, m)?)?;
     Ok(())
 }

@@ -36,7 +36,7 @@ impl ClosestPoints {
     /// Which query points found a closest point (`prim >= 0`).
     #[getter]
     fn found<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.prim.bind(py).call_method1("__ge__", (0,))
+        arrays::found(py, &self.prim)
     }
 
     fn __len__(&self) -> usize {
@@ -44,7 +44,7 @@ impl ClosestPoints {
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        let found: usize = self.found(py)?.call_method0("sum")?.extract()?;
+        let found = arrays::found_count(py, &self.prim)?;
         Ok(format!(
             "boxwood.ClosestPoints({} queries, {found} found)",
             self.queries

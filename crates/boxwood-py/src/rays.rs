@@ -110,7 +110,7 @@ impl RayHits {
     /// Which rays hit something (`prim >= 0`).
     #[getter]
     fn hit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.prim.bind(py).call_method1("__ge__", (0,))
+        arrays::found(py, &self.prim)
     }
 
     fn __len__(&self) -> usize {
@@ -118,7 +118,7 @@ impl RayHits {
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        let hits: usize = self.hit(py)?.call_method0("sum")?.extract()?;
+        let hits = arrays::found_count(py, &self.prim)?;
         Ok(format!("boxwood.RayHits({} rays, {hits} hits)", self.rays))
     }
 }

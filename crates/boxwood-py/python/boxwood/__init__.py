@@ -11,6 +11,28 @@ GIL and runs on all cores (``num_threads=`` to choose). See docs/PYTHON.md in th
 (1.0, 0)
 """
 
-from ._boxwood import AllRayHits, ClosestPoints, Mesh, MeshBVH, Overlaps, RayHits, __version__, load
+from ._boxwood import (
+    AllRayHits,
+    BroadPhase,
+    ClosestPoints,
+    Mesh,
+    MeshBVH,
+    Overlaps,
+    PairEvents,
+    RayHits,
+    __version__,
+    load,
+)
 
-__all__ = ["AllRayHits", "ClosestPoints", "Mesh", "MeshBVH", "Overlaps", "RayHits", "__version__", "load"]
+__all__ = [
+    "AllRayHits",
+    "BroadPhase",
+    "ClosestPoints",
+    "Mesh",
+    "MeshBVH",
+    "Overlaps",
+    "PairEvents",
+    "RayHits",
+    "__version__",
+    "load",
+]

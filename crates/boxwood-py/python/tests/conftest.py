@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import threading
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pytest
@@ -171,3 +173,30 @@ def brute_triangle_pairs(vertices_a, faces_a, vertices_b, faces_b) -> tuple[np.n
 def csr_sets(offsets, prim) -> list[set[int]]:
     """The entries of each row of a CSR result, as sets."""
     return [set(prim[offsets[i]:offsets[i + 1]].tolist()) for i in range(len(offsets) - 1)]
+
+
+def in_threads(work: Callable[[int], object], count: int) -> list:
+    """`work(i)` for i in range(count), each on its own Python thread at once; the results in order.
+    An exception in any thread fails the caller."""
+    results: list = [None] * count
+    errors: list[BaseException] = []
+
+    def run(i: int) -> None:
+        try:
+            results[i] = work(i)
+        except BaseException as e:  # noqa: BLE001 - re-raised below
+            errors.append(e)
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(count)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    return results
+
+
+def trimesh_copy(mesh: "boxwood.Mesh"):
+    """The mesh as a trimesh.Trimesh (float64, unprocessed), or a clear skip without trimesh."""
+    trimesh = pytest.importorskip("trimesh")
+    return trimesh.Trimesh(mesh.vertices.astype(np.float64), mesh.faces, process=False)

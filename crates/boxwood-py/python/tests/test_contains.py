@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import boxwood
-from conftest import icosphere
+from conftest import icosphere, trimesh_copy
 
 
 def test_sphere_and_hollow_ball_match_the_analytic_answer():
@@ -35,9 +35,9 @@ def test_grid_cube_with_points_on_its_symmetry_planes():
 
 @pytest.mark.parametrize("name", ["spot", "bunny"])
 def test_real_meshes_agree_with_trimesh(name, request):
-    trimesh = pytest.importorskip("trimesh")
     mesh = request.getfixturevalue(name)
-    reference = trimesh.Trimesh(mesh.vertices.astype(np.float64), mesh.faces, process=False)
+    reference = trimesh_copy(mesh)
+    trimesh = pytest.importorskip("trimesh")
     rng = np.random.default_rng(9)
     lo, hi = mesh.bounds.astype(np.float64)
     points = rng.uniform(lo, hi, (3000, 3))

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pytest
 
 import boxwood
-from conftest import brute_point_distances, icosphere, soup
+from conftest import brute_point_distances, icosphere, in_threads, soup, trimesh_copy
 
 TIE = 1e-4  # distance gap under which two triangles count as equally close
 
@@ -168,30 +166,17 @@ def test_signed_distance_of_invalid_points_from_bytes_and_threads():
     rng = np.random.default_rng(33)
     batches = [rng.uniform(-2, 2, (2000, 3)) for _ in range(6)]
     expected = [bvh.signed_distance(b, num_threads=1) for b in batches]
-    results: dict[int, np.ndarray] = {}
-    errors: list[BaseException] = []
-
-    def work(i: int) -> None:  # the first calls of several threads race to make the normals
-        try:
-            results[i] = loaded.signed_distance(batches[i], num_threads=1 + i % 2)
-        except BaseException as e:  # noqa: BLE001 - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(len(batches))]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert not errors, errors
+    # The first calls of several threads race to make the normals.
+    results = in_threads(lambda i: loaded.signed_distance(batches[i], num_threads=1 + i % 2), len(batches))
     for i, e in enumerate(expected):
         np.testing.assert_array_equal(results[i], e)
 
 
 @pytest.mark.parametrize("name", ["spot", "bunny"])
 def test_closest_point_agrees_with_trimesh(name, request):
-    trimesh = pytest.importorskip("trimesh")
     mesh = request.getfixturevalue(name)
-    reference = trimesh.Trimesh(mesh.vertices.astype(np.float64), mesh.faces, process=False)
+    reference = trimesh_copy(mesh)
+    trimesh = pytest.importorskip("trimesh")
     rng = np.random.default_rng(34)
     lo, hi = mesh.bounds.astype(np.float64)
     points = rng.uniform(lo - 0.2 * (hi - lo), hi + 0.2 * (hi - lo), (400, 3))
@@ -202,8 +187,8 @@ def test_closest_point_agrees_with_trimesh(name, request):
 
 
 def test_signed_distance_agrees_with_trimesh_with_the_opposite_sign(spot):
+    reference = trimesh_copy(spot)
     trimesh = pytest.importorskip("trimesh")
-    reference = trimesh.Trimesh(spot.vertices.astype(np.float64), spot.faces, process=False)
     rng = np.random.default_rng(35)
     lo, hi = spot.bounds.astype(np.float64)
     points = rng.uniform(lo, hi, (400, 3))

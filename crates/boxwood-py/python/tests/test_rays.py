@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import boxwood
-from conftest import brute_closest, brute_hits, icosphere, random_rays, soup
+from conftest import brute_closest, brute_hits, icosphere, in_threads, random_rays, soup
 
 BUILDERS = ["sah", "median", "lbvh"]
 
@@ -210,22 +210,11 @@ def test_many_python_threads_query_one_bvh_at_once(scene):
     rng = np.random.default_rng(5)
     batches = [random_rays(rng, 3000, -1.0, 11.0) for _ in range(8)]
     expected = [bvh.intersect(o, d) for o, d in batches]
-    results: dict[int, object] = {}
-    errors: list[BaseException] = []
 
-    def work(i: int) -> None:
-        try:
-            for _ in range(3):
-                results[i] = bvh.intersect(*batches[i], num_threads=1 + i % 2)
-        except BaseException as e:  # noqa: BLE001 - reported below
-            errors.append(e)
+    def work(i: int):
+        return [bvh.intersect(*batches[i], num_threads=1 + i % 2) for _ in range(3)][-1]
 
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(len(batches))]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert not errors, errors
+    results = in_threads(work, len(batches))
     for i, e in enumerate(expected):
         np.testing.assert_array_equal(results[i].t, e.t)
         np.testing.assert_array_equal(results[i].prim, e.prim)
