@@ -2,7 +2,8 @@
 //! strided or not; index arrays of any integer dtype. Errors name the argument and the expected shape.
 //! And numpy output: result columns from vectors.
 
-use boxwood::Aabb;
+use boxwood::glam::Vec3A;
+use boxwood::{Aabb, Affine3A};
 use glam::Vec3;
 use numpy::{
     Element, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray,
@@ -124,6 +125,28 @@ pub fn boxes(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Aabb>> {
         .chunks_exact(6)
         .map(|b| Aabb::new(corner(&b[..3]), corner(&b[3..])))
         .collect())
+}
+
+/// An affine map from `(3, 4)` or `(4, 4)` (last row `0, 0, 0, 1`) row-major matrices; `None`: identity.
+pub fn transform(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Affine3A> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(Affine3A::IDENTITY);
+    };
+    let (shape, m) = f64_values(obj, name)?;
+    if !matches!(shape.as_slice(), [3, 4] | [4, 4]) {
+        return Err(shape_error(name, "(3, 4) or (4, 4)", &shape));
+    }
+    if shape[0] == 4 && m[12..] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(errors::value(format!(
+            "{name} must be affine: its last row must be (0, 0, 0, 1), got {:?}",
+            &m[12..]
+        )));
+    }
+    if !m[..12].iter().all(|x| x.is_finite()) {
+        return Err(errors::value(format!("{name} must be finite")));
+    }
+    let col = |j: usize| Vec3A::new(m[j] as f32, m[4 + j] as f32, m[8 + j] as f32);
+    Ok(Affine3A::from_cols(col(0), col(1), col(2), col(3)))
 }
 
 /// Triangle indices: `(m, 3)`, any integer dtype, every index in `0 ..= u32::MAX` (the range against

@@ -3,7 +3,7 @@
 //! One file per Python class or concern: `mesh.rs` (`Mesh`, `load`), `mesh_bvh.rs` (`MeshBVH`: build,
 //! stats, bytes, pickling, and the method table), `rays.rs` (ray queries and their result classes),
 //! `contains.rs` (inside tests), `proximity.rs` (closest points, signed distance), `overlap.rs` (boxes,
-//! spheres, triangle pairs), `broad_phase.rs` (`BroadPhase`); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
+//! spheres, triangle pairs), `broad_phase.rs` (`BroadPhase`), `scene.rs` (`Scene`); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
 //! on a pool of the requested size, `errors.rs` maps Rust errors to Python exceptions.
 
 mod arrays;
@@ -15,6 +15,7 @@ mod mesh_bvh;
 mod overlap;
 mod proximity;
 mod rays;
+mod scene;
 mod threads;
 
 use pyo3::prelude::*;
@@ -30,6 +31,8 @@ fn _boxwood(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<overlap::Overlaps>()?;
     m.add_class::<broad_phase::PyBroadPhase>()?;
     m.add_class::<broad_phase::PairEvents>()?;
+    m.add_class::<scene::PyScene>()?;
+    m.add_class::<scene::SceneHits>()?;
     m.add_function(wrap_pyfunction!(mesh::load, m)?)?;
     Ok(())
 }

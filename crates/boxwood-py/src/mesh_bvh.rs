@@ -15,7 +15,7 @@ use crate::mesh::PyMesh;
 use crate::overlap::Overlaps;
 use crate::proximity::ClosestPoints;
 use crate::rays::{AllRayHits, RayHits};
-use crate::{contains, errors, overlap, proximity, rays, threads};
+use crate::{arrays, contains, errors, overlap, proximity, rays, threads};
 
 /// A BVH over a triangle mesh, ready for batch queries from numpy arrays.
 ///
@@ -47,7 +47,7 @@ impl PyMeshBvh {
 }
 
 /// A `boxwood.Mesh`, or anything with `vertices` and `faces` arrays (a `trimesh.Trimesh`).
-fn mesh_of(obj: &Bound<'_, PyAny>) -> PyResult<Arc<TriangleMesh>> {
+pub fn mesh_of(obj: &Bound<'_, PyAny>) -> PyResult<Arc<TriangleMesh>> {
     if let Ok(mesh) = obj.cast::<PyMesh>() {
         return Ok(mesh.get().inner.clone());
     }
@@ -66,7 +66,7 @@ fn parse_layout(layout: &str) -> PyResult<Layout> {
     layout.parse().map_err(errors::core)
 }
 
-fn build_config(
+pub fn build_config(
     builder: Option<&str>,
     quality: Option<&str>,
     max_leaf_size: Option<u32>,
@@ -322,7 +322,7 @@ impl PyMeshBvh {
         transform: Option<&Bound<'py, PyAny>>,
         num_threads: Option<i64>,
     ) -> PyResult<Py<PyArray2<i64>>> {
-        let transform = overlap::transform(transform, "transform")?;
+        let transform = arrays::transform(transform, "transform")?;
         overlap::intersecting_pairs(py, &self.bvh, &other.get().bvh, &transform, num_threads)
     }
 

@@ -2,14 +2,13 @@
 //! between two meshes or within one.
 
 use boxwood::geometry::Sphere;
-use boxwood::glam::Vec3A;
 use boxwood::{is_degenerate, Aabb, Affine3A, MeshBvh, TriangleMesh};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
 use crate::arrays::{column, rows_of};
-use crate::{arrays, errors, threads};
+use crate::{arrays, threads};
 
 /// The triangles each query overlaps, in compressed sparse row form (as `AllRayHits`): those of query
 /// `i` are `prim[offsets[i]:offsets[i + 1]]`, ascending; `query` names each entry's query.
@@ -115,28 +114,6 @@ pub fn overlap_spheres(
         .map(|i| Sphere::new(centers[i], radius(i) as f32))
         .collect();
     csr(py, &spheres, num_threads, |s| bvh.triangles_in_sphere(s))
-}
-
-/// An affine map from `(3, 4)` or `(4, 4)` (last row `0, 0, 0, 1`) row-major matrices; `None`: identity.
-pub fn transform(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Affine3A> {
-    let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok(Affine3A::IDENTITY);
-    };
-    let (shape, m) = arrays::f64_values(obj, name)?;
-    if !matches!(shape.as_slice(), [3, 4] | [4, 4]) {
-        return Err(arrays::shape_error(name, "(3, 4) or (4, 4)", &shape));
-    }
-    if shape[0] == 4 && m[12..] != [0.0, 0.0, 0.0, 1.0] {
-        return Err(errors::value(format!(
-            "{name} must be affine: its last row must be (0, 0, 0, 1), got {:?}",
-            &m[12..]
-        )));
-    }
-    if !m[..12].iter().all(|x| x.is_finite()) {
-        return Err(errors::value(format!("{name} must be finite")));
-    }
-    let col = |j: usize| Vec3A::new(m[j] as f32, m[4 + j] as f32, m[8 + j] as f32);
-    Ok(Affine3A::from_cols(col(0), col(1), col(2), col(3)))
 }
 
 /// `(K, 2)` int64 from index pairs.

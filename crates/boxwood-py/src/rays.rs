@@ -46,7 +46,7 @@ fn normal(mesh: &TriangleMesh, prim: u32) -> [f32; 3] {
 }
 
 /// Per-hit arrays, in the order of the hits.
-struct HitColumns {
+pub struct HitColumns {
     t: Vec<f32>,
     prim: Vec<i64>,
     u: Vec<f32>,
@@ -55,7 +55,7 @@ struct HitColumns {
 }
 
 impl HitColumns {
-    fn with_capacity(n: usize) -> Self {
+    pub fn with_capacity(n: usize) -> Self {
         Self {
             t: Vec::with_capacity(n),
             prim: Vec::with_capacity(n),
@@ -65,24 +65,29 @@ impl HitColumns {
         }
     }
 
-    /// A hit, or a miss (t = inf, prim = -1, u = v = 0, normal = 0).
+    /// A hit of a mesh triangle, or a miss.
     fn push(&mut self, mesh: &TriangleMesh, hit: Option<&Hit>) {
         match hit {
-            Some(h) => {
-                self.t.push(h.t);
-                self.prim.push(i64::from(h.prim));
-                self.u.push(h.u);
-                self.v.push(h.v);
-                self.normal.extend(normal(mesh, h.prim));
-            }
-            None => {
-                self.t.push(f32::INFINITY);
-                self.prim.push(-1);
-                self.u.push(0.0);
-                self.v.push(0.0);
-                self.normal.extend([0.0; 3]);
-            }
+            Some(h) => self.push_hit(h.t, h.prim, h.u, h.v, normal(mesh, h.prim)),
+            None => self.push_miss(),
         }
+    }
+
+    pub fn push_hit(&mut self, t: f32, prim: u32, u: f32, v: f32, normal: [f32; 3]) {
+        self.push_row(t, i64::from(prim), u, v, normal);
+    }
+
+    /// A miss: t = inf, prim = -1, u = v = 0, normal = 0.
+    pub fn push_miss(&mut self) {
+        self.push_row(f32::INFINITY, -1, 0.0, 0.0, [0.0; 3]);
+    }
+
+    fn push_row(&mut self, t: f32, prim: i64, u: f32, v: f32, normal: [f32; 3]) {
+        self.t.push(t);
+        self.prim.push(prim);
+        self.u.push(u);
+        self.v.push(v);
+        self.normal.extend(normal);
     }
 }
 
@@ -90,7 +95,7 @@ impl HitColumns {
 /// index, -1 on a miss), `u`, `v` (float32 barycentrics: the hit is `(1 - u - v) * v0 + u * v1 + v * v2`)
 /// and `normal` (`(n, 3)` float32 unit geometric normal of the triangle hit, in its winding order).
 /// Misses have `u = v = 0` and a zero normal.
-#[pyclass(module = "boxwood", name = "RayHits", frozen)]
+#[pyclass(module = "boxwood", name = "RayHits", frozen, subclass)]
 pub struct RayHits {
     #[pyo3(get)]
     t: Py<PyArray1<f32>>,
@@ -103,6 +108,19 @@ pub struct RayHits {
     #[pyo3(get)]
     normal: Py<PyArray2<f32>>,
     rays: usize,
+}
+
+impl RayHits {
+    pub fn new(py: Python<'_>, columns: HitColumns) -> PyResult<Self> {
+        Ok(RayHits {
+            rays: columns.t.len(),
+            t: column(py, columns.t),
+            prim: column(py, columns.prim),
+            u: column(py, columns.u),
+            v: column(py, columns.v),
+            normal: rows_of(py, columns.normal, 3)?,
+        })
+    }
 }
 
 #[pymethods]
@@ -179,14 +197,7 @@ pub fn intersect(
         }
         columns
     })?;
-    Ok(RayHits {
-        rays: columns.t.len(),
-        t: column(py, columns.t),
-        prim: column(py, columns.prim),
-        u: column(py, columns.u),
-        v: column(py, columns.v),
-        normal: rows_of(py, columns.normal, 3)?,
-    })
+    RayHits::new(py, columns)
 }
 
 pub fn occluded<'py>(

@@ -20,6 +20,8 @@ from ._boxwood import (
     Overlaps,
     PairEvents,
     RayHits,
+    Scene,
+    SceneHits,
     __version__,
     load,
 )
@@ -33,6 +35,8 @@ __all__ = [
     "Overlaps",
     "PairEvents",
     "RayHits",
+    "Scene",
+    "SceneHits",
     "__version__",
     "load",
 ]

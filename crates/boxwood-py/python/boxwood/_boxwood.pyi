@@ -202,3 +202,57 @@ class BroadPhase:
     def ids(self) -> npt.NDArray[np.int64]: ...
     def boxes(self, ids: ArrayLike) -> npt.NDArray[np.float32]: ...
     def __len__(self) -> int: ...
+
+class SceneHits(RayHits):
+    """Scene hits: RayHits' arrays, and instance, user_id, geometry (int64, -1 on a miss)."""
+
+    @property
+    def instance(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def user_id(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def geometry(self) -> npt.NDArray[np.int64]: ...
+
+class Scene:
+    """Meshes, instances of them (transform, user id, mask), a TLAS; staged edits apply at commit()."""
+
+    def __init__(self, *, tlas_builder: str = "sah") -> None: ...
+    def add_mesh(
+        self,
+        mesh: Any,
+        builder: Optional[str] = None,
+        *,
+        quality: Optional[Literal["fast", "balanced", "high"]] = None,
+        max_leaf_size: Optional[int] = None,
+        bins: Optional[int] = None,
+        num_threads: Optional[int] = None,
+    ) -> int: ...
+    def add_instance(self, geometry: int, transform: ArrayLike, *, user_id: int = 0, mask: int = 0xFFFFFFFF) -> int: ...
+    def set_transform(self, instance: int, transform: ArrayLike) -> None: ...
+    def set_mask(self, instance: int, mask: int) -> None: ...
+    def remove_instance(self, instance: int) -> None: ...
+    def commit(self) -> None: ...
+    @property
+    def needs_commit(self) -> bool: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+    def intersect(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: float = 0.0,
+        t_max: float = float("inf"),
+        *,
+        mask: Optional[ArrayLike] = None,
+        num_threads: Optional[int] = None,
+    ) -> SceneHits: ...
+    def occluded(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: float = 0.0,
+        t_max: float = float("inf"),
+        *,
+        mask: Optional[ArrayLike] = None,
+        num_threads: Optional[int] = None,
+    ) -> npt.NDArray[np.bool_]: ...
