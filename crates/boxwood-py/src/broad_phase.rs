@@ -126,7 +126,22 @@ fn id_values(obj: &Bound<'_, PyAny>) -> PyResult<Vec<i64>> {
     if shape.len() != 1 {
         return Err(arrays::shape_error("ids", "(n,)", &shape));
     }
-    array.call_method1("astype", ("int64",))?.extract()
+    int_column::<i64>(&array, "int64", "ids")
+}
+
+/// A 1-D integer array as a vector of `T` (numpy's cast to `dtype`, then one copy).
+fn int_column<T: numpy::Element + Copy>(
+    array: &Bound<'_, PyAny>,
+    dtype: &str,
+    name: &str,
+) -> PyResult<Vec<T>> {
+    let np = array.py().import("numpy")?;
+    np.getattr("ascontiguousarray")?
+        .call1((array, dtype))?
+        .cast_into::<PyArray1<T>>()
+        .map_err(|e| errors::value(format!("{name}: {e}")))?
+        .to_vec()
+        .map_err(|e| errors::value(format!("{name}: {e}")))
 }
 
 fn check_lengths(ids: usize, other: usize, name: &str) -> PyResult<()> {
@@ -156,13 +171,11 @@ fn filters(
                 "{name} must hold integers (bit masks)"
             )));
         }
-        let values: Vec<u64> = np
+        let spread = np
             .getattr("broadcast_to")?
             .call1((array.call_method1("astype", ("uint64",))?, (n,)))
-            .map_err(|e| errors::value(format!("{name} must be one number or ({n},): {e}")))?
-            .call_method0("tolist")?
-            .extract()?;
-        Ok(values)
+            .map_err(|e| errors::value(format!("{name} must be one number or ({n},): {e}")))?;
+        int_column::<u64>(&spread, "uint64", name)
     };
     let default = Filter::default();
     let categories = bits(category, "category", default.category)?;

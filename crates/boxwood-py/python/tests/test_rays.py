@@ -220,18 +220,36 @@ def test_many_python_threads_query_one_bvh_at_once(scene):
         np.testing.assert_array_equal(results[i].prim, e.prim)
 
 
-def test_queries_release_the_gil():
-    vertices, faces = icosphere(5)
-    bvh = boxwood.MeshBVH(boxwood.Mesh(vertices, faces))
+QUERIES = {
+    "intersect_all": lambda bvh, scene, o, d: bvh.intersect_all(o, d, num_threads=1),
+    "closest_point": lambda bvh, scene, o, d: bvh.closest_point(o, num_threads=1),
+    "signed_distance": lambda bvh, scene, o, d: bvh.signed_distance(o, num_threads=1),
+    "overlap_spheres": lambda bvh, scene, o, d: bvh.overlap_spheres(o, 0.05, num_threads=1),
+    "scene.intersect": lambda bvh, scene, o, d: scene.intersect(o, d, num_threads=1),
+}
+
+
+@pytest.fixture(scope="module")
+def big_sphere():
+    mesh = boxwood.Mesh(*icosphere(5))
+    scene = boxwood.Scene()
+    scene.add_instance(scene.add_mesh(mesh), np.eye(4))
+    scene.commit()
     rng = np.random.default_rng(6)
-    origins, directions = random_rays(rng, 300_000, -2.0, 2.0)
+    return boxwood.MeshBVH(mesh), scene, *random_rays(rng, 300_000, -2.0, 2.0)
+
+
+@pytest.mark.parametrize("name", QUERIES)
+def test_queries_release_the_gil(big_sphere, name):
+    bvh, scene, origins, directions = big_sphere
+    run = QUERIES[name]
     start = time.perf_counter()
-    bvh.intersect_all(origins, directions, num_threads=1)
+    run(bvh, scene, origins, directions)
     alone = time.perf_counter() - start
     done = threading.Event()
 
     def query() -> None:
-        bvh.intersect_all(origins, directions, num_threads=1)
+        run(bvh, scene, origins, directions)
         done.set()
 
     worker = threading.Thread(target=query)
