@@ -133,10 +133,28 @@ pub fn transform(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Affine3
         return Ok(Affine3A::IDENTITY);
     };
     let (shape, m) = f64_values(obj, name)?;
-    if !matches!(shape.as_slice(), [3, 4] | [4, 4]) {
-        return Err(shape_error(name, "(3, 4) or (4, 4)", &shape));
+    match shape.as_slice() {
+        [rows @ (3 | 4), 4] => affine(&m, *rows, name),
+        _ => Err(shape_error(name, "(3, 4) or (4, 4)", &shape)),
     }
-    if shape[0] == 4 && m[12..] != [0.0, 0.0, 0.0, 1.0] {
+}
+
+/// A batch of affine maps: `(n, 3, 4)` or `(n, 4, 4)`, each as [`transform`] takes it.
+pub fn transforms(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Affine3A>> {
+    let (shape, m) = f64_values(obj, name)?;
+    match shape.as_slice() {
+        [_, rows @ (3 | 4), 4] => m
+            .chunks_exact(rows * 4)
+            .enumerate()
+            .map(|(i, one)| affine(one, *rows, &format!("{name}[{i}]")))
+            .collect(),
+        _ => Err(shape_error(name, "(n, 3, 4) or (n, 4, 4)", &shape)),
+    }
+}
+
+/// The affine map of a row-major `rows x 4` matrix (`rows` 3 or 4): finite, last row `0, 0, 0, 1`.
+fn affine(m: &[f64], rows: usize, name: &str) -> PyResult<Affine3A> {
+    if rows == 4 && m[12..] != [0.0, 0.0, 0.0, 1.0] {
         return Err(errors::value(format!(
             "{name} must be affine: its last row must be (0, 0, 0, 1), got {:?}",
             &m[12..]
@@ -147,6 +165,34 @@ pub fn transform(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Affine3
     }
     let col = |j: usize| Vec3A::new(m[j] as f32, m[4 + j] as f32, m[8 + j] as f32);
     Ok(Affine3A::from_cols(col(0), col(1), col(2), col(3)))
+}
+
+/// Unsigned 32-bit values (ids, masks): one number for all `n`, or `(n,)`; `None`: `default` for all.
+pub fn u32_values(
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    n: usize,
+    default: u32,
+) -> PyResult<Vec<u32>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(vec![default; n]);
+    };
+    let (shape, values) = f64_values(obj, name)?;
+    let values: Vec<u32> = values
+        .iter()
+        .map(|&v| {
+            (v.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&v))
+                .then_some(v as u32)
+                .ok_or_else(|| {
+                    errors::value(format!("{name} must hold integers 0 to 2^32 - 1, got {v}"))
+                })
+        })
+        .collect::<PyResult<_>>()?;
+    match shape.as_slice() {
+        [] => Ok(vec![values[0]; n]),
+        [m] if *m == n => Ok(values),
+        _ => Err(shape_error(name, &format!("() or ({n},)"), &shape)),
+    }
 }
 
 /// Triangle indices: `(m, 3)`, any integer dtype, every index in `0 ..= u32::MAX` (the range against
@@ -187,6 +233,16 @@ pub fn limit(value: f64, name: &str) -> PyResult<f32> {
         return Err(errors::value(format!("{name} must be a number, not NaN")));
     }
     Ok(value as f32)
+}
+
+/// Two inputs that pair up row by row: an error unless they have as many rows.
+pub fn same_length((a, m): (&str, usize), (b, n): (&str, usize)) -> PyResult<()> {
+    if m == n {
+        return Ok(());
+    }
+    Err(errors::value(format!(
+        "{a} and {b} must have the same length, got {m} and {n}"
+    )))
 }
 
 /// A result column.

@@ -144,15 +144,6 @@ fn int_column<T: numpy::Element + Copy>(
         .map_err(|e| errors::value(format!("{name}: {e}")))
 }
 
-fn check_lengths(ids: usize, other: usize, name: &str) -> PyResult<()> {
-    if ids == other {
-        return Ok(());
-    }
-    Err(errors::value(format!(
-        "ids and {name} must have the same length, got {ids} and {other}"
-    )))
-}
-
 /// The `(category, mask)` filter of each new proxy: one number for all or `(n,)`, as uint64 bits.
 fn filters(
     category: Option<&Bound<'_, PyAny>>,
@@ -267,11 +258,11 @@ impl PyBroadPhase {
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let raw = id_values(ids)?;
         let boxes = proxy_boxes(boxes)?;
-        check_lengths(raw.len(), boxes.len(), "boxes")?;
+        arrays::same_length(("ids", raw.len()), ("boxes", boxes.len()))?;
         let displacement = match displacement.filter(|d| !d.is_none()) {
             Some(d) => {
                 let d = arrays::vec3s(d, "displacement")?;
-                check_lengths(raw.len(), d.len(), "displacement")?;
+                arrays::same_length(("ids", raw.len()), ("displacement", d.len()))?;
                 if d.iter().any(|v| !v.is_finite()) {
                     return Err(errors::value("displacement must be finite"));
                 }

@@ -78,33 +78,6 @@ pub struct SceneHits {
     geometry: Py<PyArray1<i64>>,
 }
 
-/// The masks of a call: one number for every ray, or one per ray; default: every bit.
-fn masks(obj: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Vec<u32>> {
-    let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok(vec![u32::MAX; n]);
-    };
-    let (shape, values) = arrays::f64_values(obj, "mask")?;
-    let values: Vec<u32> = values
-        .iter()
-        .map(|&m| {
-            (m.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&m))
-                .then_some(m as u32)
-                .ok_or_else(|| {
-                    errors::value(format!("mask must hold integers 0 to 2^32 - 1, got {m}"))
-                })
-        })
-        .collect::<PyResult<_>>()?;
-    match shape.as_slice() {
-        [] => Ok(vec![values[0]; n]),
-        [m] if *m == n => Ok(values),
-        _ => Err(arrays::shape_error(
-            "mask",
-            &format!("() or ({n},) to match the rays"),
-            &shape,
-        )),
-    }
-}
-
 /// A single u32 setting (user id, instance mask).
 fn u32_setting(value: i64, name: &str) -> PyResult<u32> {
     u32::try_from(value)
@@ -150,7 +123,7 @@ impl PyScene {
         miss: T,
         run: impl Fn(&boxwood::scene::Scene, &[boxwood::Ray], u32, &mut [T]) + Send + Sync,
     ) -> PyResult<Vec<T>> {
-        let masks = masks(mask, rays.len())?;
+        let masks = arrays::u32_values(mask, "mask", rays.len(), u32::MAX)?;
         let state = &self.state;
         threads::detached(py, num_threads, || {
             let s = read(state);
@@ -245,6 +218,75 @@ impl PyScene {
             let id = s.scene.add_instance(instance).map_err(errors::core)?;
             s.instances.insert(id.index(), id);
             Ok(id.index())
+        })
+    }
+
+    /// `add_instance` for many instances of one geometry at once: `transforms` `(n, 3, 4)` or
+    /// `(n, 4, 4)`, `user_ids` and `masks` one number for all or `(n,)`. Every transform is checked
+    /// first: on an error nothing is added. Returns the instance numbers, int64 `(n,)`.
+    #[pyo3(signature = (geometry, transforms, *, user_ids = None, masks = None))]
+    fn add_instances<'py>(
+        &self,
+        py: Python<'py>,
+        geometry: i64,
+        transforms: &Bound<'py, PyAny>,
+        user_ids: Option<&Bound<'py, PyAny>>,
+        masks: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let transforms = arrays::transforms(transforms, "transforms")?;
+        let n = transforms.len();
+        let user_ids = arrays::u32_values(user_ids, "user_ids", n, 0)?;
+        let masks = arrays::u32_values(masks, "masks", n, u32::MAX)?;
+        let ids = self.write(py, |s| {
+            let geometry = s.geometry(geometry)?;
+            let instances = transforms
+                .iter()
+                .zip(user_ids.iter().zip(&masks))
+                .map(|(&t, (&user_id, &mask))| {
+                    Instance::new(geometry, t)
+                        .map(|i| i.with_user_id(user_id).with_mask(mask))
+                        .map_err(errors::core)
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            instances
+                .into_iter()
+                .map(|instance| {
+                    let id = s.scene.add_instance(instance).map_err(errors::core)?;
+                    s.instances.insert(id.index(), id);
+                    Ok(i64::from(id.index()))
+                })
+                .collect::<PyResult<Vec<i64>>>()
+        })?;
+        Ok(PyArray1::from_vec(py, ids))
+    }
+
+    /// `set_transform` for many instances at once: `instances` `(n,)`, `transforms` `(n, 3, 4)` or
+    /// `(n, 4, 4)`. Every instance and transform is checked first: on an error nothing moves.
+    fn set_transforms(
+        &self,
+        py: Python<'_>,
+        instances: Vec<i64>,
+        transforms: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let transforms = arrays::transforms(transforms, "transforms")?;
+        arrays::same_length(
+            ("instances", instances.len()),
+            ("transforms", transforms.len()),
+        )?;
+        self.write(py, |s| {
+            let ids = instances
+                .iter()
+                .map(|&i| s.instance(i))
+                .collect::<PyResult<Vec<_>>>()?;
+            // Validated like Instance::new, before anything changes.
+            for (&t, &i) in transforms.iter().zip(&instances) {
+                boxwood::Transform::new(t)
+                    .map_err(|e| errors::value(format!("transforms for instance {i}: {e}")))?;
+            }
+            for (id, t) in ids.into_iter().zip(transforms) {
+                s.scene.set_transform(id, t).map_err(errors::core)?;
+            }
+            Ok(())
         })
     }
 

@@ -148,6 +148,48 @@ def test_edits_are_staged_until_commit():
         np.testing.assert_array_equal(got.t, expected.t)
 
 
+def test_batch_instances_are_the_single_ones(built):
+    scene, world, meshes, origins, directions, rng = built
+    matrices = np.array([random_transform(rng, mirror=k == 2) for k in range(6)])
+    batch = boxwood.Scene()
+    batch.add_mesh(meshes[0])
+    ids = batch.add_instances(0, matrices[:, :3], user_ids=np.arange(6) + 40, masks=0b01)
+    assert ids.dtype == np.int64 and ids.tolist() == list(range(6))
+    single = boxwood.Scene()
+    single.add_mesh(meshes[0])
+    for k, m in enumerate(matrices):
+        single.add_instance(0, m, user_id=40 + k, mask=0b01)
+    moved = matrices.copy()
+    moved[:, :3, 3] += rng.uniform(-2, 2, (6, 3))
+    batch.set_transforms(ids[::-1], moved[::-1])
+    for k in range(6):
+        single.set_transform(k, moved[k])
+    for s in (batch, single):
+        s.commit()
+    a, b = batch.intersect(origins, directions), single.intersect(origins, directions)
+    assert (a.instance >= 0).sum() > 50
+    for column in ("t", "prim", "instance", "user_id", "geometry", "normal"):
+        np.testing.assert_array_equal(getattr(a, column), getattr(b, column))
+    assert batch.intersect(origins, directions, mask=0b10).instance.max() == -1
+    # Nothing changes on an error.
+    bad = moved.copy()
+    bad[4, :3, :3] = 0
+    with pytest.raises(ValueError, match="transforms for instance 4: the transform is singular"):
+        batch.set_transforms(ids, bad)
+    with pytest.raises(ValueError, match="the transform is singular"):
+        batch.add_instances(0, bad)
+    with pytest.raises(ValueError, match="instance 9 is not in this scene"):
+        batch.set_transforms([0, 9], moved[:2])
+    with pytest.raises(ValueError, match=r"transforms must have shape \(n, 3, 4\) or \(n, 4, 4\)"):
+        batch.add_instances(0, moved[0])
+    with pytest.raises(ValueError, match=r"user_ids must have shape \(\) or \(6,\)"):
+        batch.add_instances(0, moved, user_ids=[1, 2])
+    with pytest.raises(ValueError, match="same length"):
+        batch.set_transforms(ids[:2], moved)
+    assert not batch.needs_commit and batch.stats["instances"] == 6
+    assert batch.add_instances(0, np.zeros((0, 4, 4))).shape == (0,)
+
+
 def test_empty_scene_and_empty_batches():
     scene = boxwood.Scene()
     scene.commit()
