@@ -1,9 +1,10 @@
 //! Ray queries from numpy arrays: closest hit, any hit, every hit, and their result classes.
 
 use boxwood::{Hit, MeshBvh, Ray, TriangleMesh};
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
+use crate::arrays::{column, rows_of};
 use crate::{arrays, errors, threads};
 
 /// The rays of a call: origins and directions `(n, 3)`, one `[t_min, t_max]` for all.
@@ -45,7 +46,7 @@ fn normal(mesh: &TriangleMesh, prim: u32) -> [f32; 3] {
 }
 
 /// Per-hit arrays, in the order of the hits.
-struct HitColumns {
+pub struct HitColumns {
     t: Vec<f32>,
     prim: Vec<i64>,
     u: Vec<f32>,
@@ -54,7 +55,7 @@ struct HitColumns {
 }
 
 impl HitColumns {
-    fn with_capacity(n: usize) -> Self {
+    pub fn with_capacity(n: usize) -> Self {
         Self {
             t: Vec::with_capacity(n),
             prim: Vec::with_capacity(n),
@@ -64,24 +65,29 @@ impl HitColumns {
         }
     }
 
-    /// A hit, or a miss (t = inf, prim = -1, u = v = 0, normal = 0).
+    /// A hit of a mesh triangle, or a miss.
     fn push(&mut self, mesh: &TriangleMesh, hit: Option<&Hit>) {
         match hit {
-            Some(h) => {
-                self.t.push(h.t);
-                self.prim.push(i64::from(h.prim));
-                self.u.push(h.u);
-                self.v.push(h.v);
-                self.normal.extend(normal(mesh, h.prim));
-            }
-            None => {
-                self.t.push(f32::INFINITY);
-                self.prim.push(-1);
-                self.u.push(0.0);
-                self.v.push(0.0);
-                self.normal.extend([0.0; 3]);
-            }
+            Some(h) => self.push_hit(h.t, h.prim, h.u, h.v, normal(mesh, h.prim)),
+            None => self.push_miss(),
         }
+    }
+
+    pub fn push_hit(&mut self, t: f32, prim: u32, u: f32, v: f32, normal: [f32; 3]) {
+        self.push_row(t, i64::from(prim), u, v, normal);
+    }
+
+    /// A miss: t = inf, prim = -1, u = v = 0, normal = 0.
+    pub fn push_miss(&mut self) {
+        self.push_row(f32::INFINITY, -1, 0.0, 0.0, [0.0; 3]);
+    }
+
+    fn push_row(&mut self, t: f32, prim: i64, u: f32, v: f32, normal: [f32; 3]) {
+        self.t.push(t);
+        self.prim.push(prim);
+        self.u.push(u);
+        self.v.push(v);
+        self.normal.extend(normal);
     }
 }
 
@@ -89,7 +95,7 @@ impl HitColumns {
 /// index, -1 on a miss), `u`, `v` (float32 barycentrics: the hit is `(1 - u - v) * v0 + u * v1 + v * v2`)
 /// and `normal` (`(n, 3)` float32 unit geometric normal of the triangle hit, in its winding order).
 /// Misses have `u = v = 0` and a zero normal.
-#[pyclass(module = "boxwood", name = "RayHits", frozen)]
+#[pyclass(module = "boxwood", name = "RayHits", frozen, subclass)]
 pub struct RayHits {
     #[pyo3(get)]
     t: Py<PyArray1<f32>>,
@@ -104,12 +110,25 @@ pub struct RayHits {
     rays: usize,
 }
 
+impl RayHits {
+    pub fn new(py: Python<'_>, columns: HitColumns) -> PyResult<Self> {
+        Ok(RayHits {
+            rays: columns.t.len(),
+            t: column(py, columns.t),
+            prim: column(py, columns.prim),
+            u: column(py, columns.u),
+            v: column(py, columns.v),
+            normal: rows_of(py, columns.normal, 3)?,
+        })
+    }
+}
+
 #[pymethods]
 impl RayHits {
     /// Which rays hit something (`prim >= 0`).
     #[getter]
     fn hit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.prim.bind(py).call_method1("__ge__", (0,))
+        arrays::found(py, &self.prim)
     }
 
     fn __len__(&self) -> usize {
@@ -117,7 +136,7 @@ impl RayHits {
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        let hits: usize = self.hit(py)?.call_method0("sum")?.extract()?;
+        let hits = arrays::found_count(py, &self.prim)?;
         Ok(format!("boxwood.RayHits({} rays, {hits} hits)", self.rays))
     }
 }
@@ -150,8 +169,7 @@ impl AllRayHits {
     /// The number of hits of each ray, int64 `(n,)`.
     #[getter]
     fn counts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        let offsets = self.offsets.bind(py).to_vec().unwrap_or_default();
-        PyArray1::from_vec(py, offsets.windows(2).map(|w| w[1] - w[0]).collect())
+        arrays::counts(py, &self.offsets)
     }
 
     fn __len__(&self) -> usize {
@@ -161,15 +179,6 @@ impl AllRayHits {
     fn __repr__(&self) -> String {
         format!("boxwood.AllRayHits({} rays, {} hits)", self.rays, self.hits)
     }
-}
-
-fn column<'py, T: numpy::Element>(py: Python<'py>, v: Vec<T>) -> Py<PyArray1<T>> {
-    PyArray1::from_vec(py, v).unbind()
-}
-
-fn normals(py: Python<'_>, flat: Vec<f32>) -> PyResult<Py<PyArray2<f32>>> {
-    let n = flat.len() / 3;
-    Ok(PyArray1::from_vec(py, flat).reshape([n, 3])?.unbind())
 }
 
 pub fn intersect(
@@ -188,14 +197,7 @@ pub fn intersect(
         }
         columns
     })?;
-    Ok(RayHits {
-        rays: columns.t.len(),
-        t: column(py, columns.t),
-        prim: column(py, columns.prim),
-        u: column(py, columns.u),
-        v: column(py, columns.v),
-        normal: normals(py, columns.normal)?,
-    })
+    RayHits::new(py, columns)
 }
 
 pub fn occluded<'py>(
@@ -240,6 +242,6 @@ pub fn intersect_all(
         prim: column(py, columns.prim),
         u: column(py, columns.u),
         v: column(py, columns.v),
-        normal: normals(py, columns.normal)?,
+        normal: rows_of(py, columns.normal, 3)?,
     })
 }
