@@ -5,8 +5,20 @@ mod common;
 use boxwood::{Aabb, BuildConfig, BuilderKind, Bvh, Error, Ray, Vec3};
 use common::{triangle_soup, Rng};
 
+/// Every builder, and the binned SAH with one primitive per leaf (the TLAS's), which has a builder of
+/// its own.
 fn kinds() -> impl Iterator<Item = BuildConfig> {
-    BuilderKind::ALL.into_iter().map(BuildConfig::new)
+    BuilderKind::ALL
+        .into_iter()
+        .map(BuildConfig::new)
+        .chain([one_per_leaf()])
+}
+
+fn one_per_leaf() -> BuildConfig {
+    BuildConfig {
+        max_leaf_size: 1,
+        ..BuildConfig::new(BuilderKind::BinnedSah)
+    }
 }
 
 fn build_valid(boxes: &[Aabb], config: &BuildConfig) -> Bvh {
@@ -263,14 +275,58 @@ fn sah_beats_median_on_clustered_input() {
     let mut rng = Rng(14);
     let mesh = triangle_soup(&mut rng, 20_000, 100.0, 0.5);
     let boxes = mesh.triangle_bounds();
-    let median = build_valid(&boxes, &BuildConfig::new(BuilderKind::Median)).stats();
-    let sah = build_valid(&boxes, &BuildConfig::default()).stats();
-    assert!(
-        sah.sah_cost < median.sah_cost,
-        "sah {} median {}",
-        sah.sah_cost,
-        median.sah_cost
+    for leaf in [8, 1] {
+        let config = |builder| BuildConfig {
+            max_leaf_size: leaf,
+            ..BuildConfig::new(builder)
+        };
+        let median = build_valid(&boxes, &config(BuilderKind::Median)).stats();
+        let sah = build_valid(&boxes, &config(BuilderKind::BinnedSah)).stats();
+        assert!(
+            sah.sah_cost < median.sah_cost,
+            "leaves of {leaf}: sah {} median {}",
+            sah.sah_cost,
+            median.sah_cost
+        );
+    }
+}
+
+#[test]
+fn one_per_leaf_finds_every_box_and_stays_near_the_exact_sweep() {
+    let mut rng = Rng(15);
+    // Overlapping boxes of mixed sizes, like instances scattered over a scene.
+    let boxes: Vec<Aabb> = (0..5000)
+        .map(|_| {
+            let c = rng.vec3(0.0, 100.0);
+            let e = Vec3::splat(rng.range(0.5, 4.0));
+            Aabb::new(c - e, c + e)
+        })
+        .collect();
+    let bvh = build_valid(&boxes, &one_per_leaf());
+    assert_eq!(bvh.stats().leaves, boxes.len());
+    // The boxes overlap, so a ray aimed at one may meet another first: check against brute force.
+    for b in &boxes[..500] {
+        let ray = Ray::new(b.centroid() - Vec3::Z * 5.0, Vec3::Z);
+        let entry = |id: u32| ray.intersect_aabb(&boxes[id as usize]).map(|(t, _)| t);
+        let brute = (0..boxes.len() as u32)
+            .filter_map(entry)
+            .min_by(f32::total_cmp);
+        let hit = bvh.closest_hit(&ray, |_, id, t_max| {
+            entry(id).filter(|&t| t < t_max).map(|t| (t, id))
+        });
+        assert_eq!(hit.map(|h| h.0), brute);
+    }
+    // Leaves of two go through the general driver, whose small nodes take the exact sweep: the binned
+    // small nodes of one primitive per leaf cost little quality.
+    let pairs = build_valid(
+        &boxes,
+        &BuildConfig {
+            max_leaf_size: 2,
+            ..one_per_leaf()
+        },
     );
+    let (one, two) = (bvh.stats().sah_cost, pairs.stats().sah_cost);
+    assert!(one < two * 1.1, "one per leaf {one}, up to two {two}");
 }
 
 #[test]
