@@ -113,6 +113,60 @@ fn random_sequences_match_brute_force_and_validate_after_every_operation() {
     }
 }
 
+/// A rebuild after few enlargements re-inserts those leaves (it returns their count); after many it
+/// rebuilds above them. Both leave a valid tree that answers queries like brute force, also when some
+/// enlarged proxies were destroyed, or their slots reused, before the rebuild.
+#[test]
+fn rebuild_after_few_and_after_many_enlargements_matches_brute_force() {
+    let mut rng = Rng(17);
+    let mut tree = DynamicTree::new(TreeConfig {
+        margin: 0.02,
+        displacement_multiplier: 1.0,
+    });
+    let mut ids: Vec<ProxyId> = (0..800)
+        .map(|i| tree.create(random_box(&mut rng, 20.0, 1.0), i).unwrap())
+        .collect();
+    for round in 0..40 {
+        let context = format!("round {round}");
+        // Alternate a handful of moves (under one in eight proxies) with most of them moving.
+        let moves = if round % 2 == 0 { 1 + round * 2 } else { 600 };
+        let mut enlarged = std::collections::BTreeSet::new();
+        for _ in 0..moves {
+            let k = (rng.next_u64() % ids.len() as u64) as usize;
+            let old = tree.tight_aabb(ids[k]).unwrap();
+            let d = rng.vec3(-0.5, 0.5);
+            if tree
+                .enlarge_proxy(ids[k], Aabb::new(old.min + d, old.max + d), d)
+                .unwrap()
+            {
+                enlarged.insert(ids[k]);
+            }
+        }
+        if round % 4 == 0 {
+            // Destroy one enlarged proxy and fill its slot again before the rebuild.
+            if let Some(&gone) = enlarged.iter().next() {
+                enlarged.remove(&gone);
+                let k = ids.iter().position(|&id| id == gone).unwrap();
+                tree.destroy(gone).unwrap();
+                ids[k] = tree.create(random_box(&mut rng, 20.0, 1.0), 1000).unwrap();
+            }
+        }
+        assert_valid(&tree, &context);
+        let joined = tree.rebuild(false);
+        if round % 2 == 0 {
+            assert_eq!(joined, enlarged.len(), "{context}: leaves re-inserted");
+        }
+        assert_valid(&tree, &context);
+        // Nothing is marked any more: a second rebuild has nothing to re-insert.
+        assert_eq!(tree.rebuild(false), 0, "{context}");
+        assert!(f64::from(tree.height()) <= 2.0 * 800f64.log2(), "{context}");
+        for _ in 0..5 {
+            let q = random_box(&mut rng, 20.0, 3.0);
+            assert_eq!(query_sorted(&tree, &q), brute_query(&tree, &q), "{context}");
+        }
+    }
+}
+
 #[test]
 fn degenerate_boxes_points_and_flat_boxes_are_found() {
     let mut tree = DynamicTree::new(TreeConfig {

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use super::pair_set::{difference, merge_into, pair_key, pair_slots};
+use super::pair_set::{difference, merge_kept_into, overlapping_into, pair_key, pair_slots};
 use super::proxy::ProxyId;
 use super::tree::{DynamicTree, TreeConfig};
 use crate::{Aabb, Error};
@@ -224,20 +224,14 @@ impl BroadPhase {
         found.sort_unstable();
         // Candidates of unmoved proxies keep their fat boxes; every pair of a moved one was just found.
         let moved = &self.moved;
-        self.candidates.retain(|&k| {
+        let unmoved = |k: u64| {
             let (a, b) = pair_slots(k);
             !moved[a as usize] && !moved[b as usize]
-        });
-        merge_into(&self.candidates, &found, &mut self.scratch);
+        };
+        merge_kept_into(&self.candidates, unmoved, &found, &mut self.scratch);
         std::mem::swap(&mut self.candidates, &mut self.scratch);
-
-        let tight = &self.tree.proxies.tight;
         let exact = &mut self.scratch;
-        exact.clear();
-        exact.extend(self.candidates.iter().copied().filter(|&k| {
-            let (a, b) = pair_slots(k);
-            tight[a as usize].overlaps(&tight[b as usize])
-        }));
+        overlapping_into(&self.candidates, &self.tree.proxies.tight, exact);
         let tree = &self.tree;
         let events = &mut self.events;
         events.begun.clear();
@@ -278,7 +272,7 @@ impl BroadPhase {
                 if !self.alive[si] {
                     continue;
                 }
-                let fat = tree.nodes[tree.proxies.leaf[si] as usize].aabb;
+                let fat = tree.proxies.fat[si];
                 let filter = self.filter[si];
                 tree.query_slots(&fat, &mut stack, |t| {
                     let ti = t as usize;

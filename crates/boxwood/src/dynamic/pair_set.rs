@@ -1,6 +1,9 @@
 //! Pair sets as sorted vectors of `u64` keys (`min << 32 | max` of the two proxy slots): merging and
 //! differencing are linear scans, and the order is the same for any thread count.
 
+use super::query::overlaps;
+use crate::Aabb;
+
 /// The key of the unordered pair `{a, b}`.
 #[inline]
 pub(crate) fn pair_key(a: u32, b: u32) -> u64 {
@@ -14,19 +17,63 @@ pub(crate) fn pair_slots(key: u64) -> (u32, u32) {
     ((key >> 32) as u32, key as u32)
 }
 
-/// `out = a ∪ b` for sorted, duplicate-free inputs.
-pub(crate) fn merge_into(a: &[u64], b: &[u64], out: &mut Vec<u64>) {
+/// `out = {k in a : keep(k)} ∪ b` for sorted, duplicate-free inputs: the filter and the merge in one pass.
+pub(crate) fn merge_kept_into(
+    a: &[u64],
+    mut keep: impl FnMut(u64) -> bool,
+    b: &[u64],
+    out: &mut Vec<u64>,
+) {
     out.clear();
     out.reserve(a.len() + b.len());
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        let (x, y) = (a[i], b[j]);
-        out.push(x.min(y));
-        i += usize::from(x <= y);
-        j += usize::from(y <= x);
+    let mut j = 0;
+    for &x in a {
+        if !keep(x) {
+            continue;
+        }
+        while j < b.len() && b[j] < x {
+            out.push(b[j]);
+            j += 1;
+        }
+        j += usize::from(j < b.len() && b[j] == x);
+        out.push(x);
     }
-    out.extend_from_slice(&a[i..]);
     out.extend_from_slice(&b[j..]);
+}
+
+/// How many keys ahead [`overlapping_into`] asks for the second box: enough to cover a memory load.
+const PREFETCH_AHEAD: usize = 16;
+
+/// `out` = the keys of `keys` whose two boxes in `boxes` (indexed by slot) overlap, in order. The first
+/// slots of sorted keys rise steadily, the second ones jump about the table, so their boxes are
+/// prefetched a few keys ahead.
+pub(crate) fn overlapping_into(keys: &[u64], boxes: &[Aabb], out: &mut Vec<u64>) {
+    out.clear();
+    for (i, &k) in keys.iter().enumerate() {
+        if let Some(&ahead) = keys.get(i + PREFETCH_AHEAD) {
+            prefetch(boxes, pair_slots(ahead).1 as usize);
+        }
+        let (a, b) = pair_slots(k);
+        if overlaps(&boxes[a as usize], &boxes[b as usize]) {
+            out.push(k);
+        }
+    }
+}
+
+/// Asks for the cache line of `items[i]` (a no-op out of range and on other architectures).
+#[inline(always)]
+pub(crate) fn prefetch<T>(items: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(item) = items.get(i) {
+        // SAFETY: a prefetch never faults, and the pointer is to a live element anyway.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                (item as *const T).cast::<i8>(),
+            )
+        };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (items, i);
 }
 
 /// Calls `begun` for each key of `new` missing from `old` and `ended` for each key of `old` missing from
@@ -71,11 +118,31 @@ mod tests {
         let a = [1u64, 4, 5, 9];
         let b = [2u64, 4, 10];
         let mut out = Vec::new();
-        merge_into(&a, &b, &mut out);
+        merge_kept_into(&a, |_| true, &b, &mut out);
         assert_eq!(out, [1, 2, 4, 5, 9, 10]);
+        merge_kept_into(&a, |k| k != 4 && k != 9, &b, &mut out);
+        assert_eq!(out, [1, 2, 4, 5, 10]);
+        merge_kept_into(&a, |_| false, &[], &mut out);
+        assert!(out.is_empty());
+        merge_kept_into(&[], |_| true, &b, &mut out);
+        assert_eq!(out, b);
         let (mut begun, mut ended) = (Vec::new(), Vec::new());
         difference(&a, &b, |k| begun.push(k), |k| ended.push(k));
         assert_eq!(begun, [2, 10]);
         assert_eq!(ended, [1, 5, 9]);
+    }
+
+    #[test]
+    fn overlapping_keeps_touching_pairs_only() {
+        use glam::Vec3;
+        let unit = |x: f32| Aabb::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x + 1.0, 1.0, 1.0));
+        // Slots 0 and 1 touch, 2 is apart; enough keys to run the prefetch past the end.
+        let boxes: Vec<Aabb> = [0.0, 1.0, 5.0].into_iter().map(unit).collect();
+        let keys: Vec<u64> = (0..40)
+            .map(|i| [pair_key(0, 1), pair_key(0, 2), pair_key(1, 2)][i % 3])
+            .collect();
+        let mut out = Vec::new();
+        overlapping_into(&keys, &boxes, &mut out);
+        assert_eq!(out, vec![pair_key(0, 1); 14]);
     }
 }

@@ -40,7 +40,7 @@ pub(crate) fn segment_span(b: &Aabb, origin: Vec3, inv: Vec3, delta: Vec3, t_max
 
 /// [`Aabb::overlaps`] without short-circuits: six compares and no branch until the end.
 #[inline]
-fn overlaps(a: &Aabb, b: &Aabb) -> bool {
+pub(crate) fn overlaps(a: &Aabb, b: &Aabb) -> bool {
     (a.min.x <= b.max.x)
         & (b.min.x <= a.max.x)
         & (a.min.y <= b.max.y)

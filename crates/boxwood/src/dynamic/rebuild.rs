@@ -1,12 +1,20 @@
 //! The partial rebuild that follows [`DynamicTree::enlarge_proxy`] (Box2D v3's `b2DynamicTree_Rebuild`):
 //! every node marked enlarged is freed, the subtrees hanging off them are kept whole, and a binned SAH
-//! build joins those subtrees again.
+//! build joins those subtrees again. When only a few leaves were enlarged, their marked paths reach most
+//! of the way up the tree apart from each other, so freeing the marked nodes would rebuild about
+//! `leaves * (height - log2 leaves)` nodes; re-inserting those few leaves (Box2D 2.4's move) is cheaper
+//! then and keeps the tree as good.
 
 use super::node::{cost, ENLARGED, NULL};
 use super::tree::{check_box, DynamicTree, TreeConfig};
 use crate::{Aabb, Error};
 
 const BINS: usize = 8;
+
+/// Re-insert the enlarged leaves one by one, rather than rebuild above them, while they number at most
+/// one in this many proxies (docs/BENCHMARKS.md, broad phase: both ways cost about the same per leaf
+/// when a third of the leaves move, and re-insertion wins more the fewer move).
+const REINSERT_ONE_IN: usize = 8;
 
 impl DynamicTree {
     /// A tree over many boxes at once (`(box, user data)`; proxy `i` gets the `i`-th box): one binned SAH
@@ -46,6 +54,7 @@ impl DynamicTree {
             p.generation.push(0);
             p.user.push(user);
             p.tight.push(aabb);
+            p.fat.push(fat);
             leaves.push(leaf);
         }
         if !leaves.is_empty() {
@@ -56,11 +65,21 @@ impl DynamicTree {
     }
 
     /// Rebuilds the part of the tree above the enlarged nodes (all of it when `full`), with binned SAH
-    /// splits on the centroids of the kept subtrees. Returns how many subtrees were joined.
+    /// splits on the centroids of the kept subtrees, and returns how many subtrees were joined. When few
+    /// leaves were enlarged (and not `full`), it re-inserts them instead and returns how many.
     pub fn rebuild(&mut self, full: bool) -> usize {
+        let enlarged = std::mem::take(&mut self.enlarged);
         if self.root == NULL {
             return 0;
         }
+        if !full && enlarged.len() <= self.proxy_count() / REINSERT_ONE_IN {
+            let count = self.reinsert_enlarged(&enlarged);
+            self.enlarged = enlarged;
+            self.enlarged.clear();
+            return count;
+        }
+        self.enlarged = enlarged;
+        self.enlarged.clear();
         let mut parts = Vec::new();
         let mut stack = vec![self.root];
         while let Some(index) = stack.pop() {
@@ -78,6 +97,33 @@ impl DynamicTree {
         self.root = self.build_over(&mut parts);
         self.nodes[self.root as usize].parent = NULL;
         count
+    }
+
+    /// Unmarks every enlarged node, takes the enlarged leaves of `slots` out (each removal refits its
+    /// path exactly, undoing the in-place growth) and inserts them again with rotations.
+    fn reinsert_enlarged(&mut self, slots: &[u32]) -> usize {
+        let mut leaves = Vec::with_capacity(slots.len());
+        for &slot in slots {
+            let leaf = self.proxies.leaf[slot as usize];
+            if leaf == NULL || self.nodes[leaf as usize].flags & ENLARGED == 0 {
+                continue;
+            }
+            // Marks lie on the paths to the root (and on paths of destroyed enlarged leaves, which stay
+            // marked: still sound, and the next partial rebuild clears them).
+            let mut index = leaf;
+            while index != NULL && self.nodes[index as usize].flags & ENLARGED != 0 {
+                self.nodes[index as usize].flags &= !ENLARGED;
+                index = self.nodes[index as usize].parent;
+            }
+            leaves.push(leaf);
+        }
+        for &leaf in &leaves {
+            self.remove_leaf(leaf);
+        }
+        for &leaf in &leaves {
+            self.insert_leaf(leaf, true);
+        }
+        leaves.len()
     }
 
     /// Joins the subtrees `parts` under new interior nodes and returns the top one.

@@ -62,6 +62,9 @@ pub struct DynamicTree {
     pub(crate) free_node: u32,
     pub(crate) node_count: u32,
     pub(crate) proxies: ProxyTable,
+    /// Slots whose leaves [`DynamicTree::enlarge_proxy`] marked since the last rebuild (a destroyed or
+    /// reused slot may linger: the rebuild skips leaves that are not marked).
+    pub(crate) enlarged: Vec<u32>,
 }
 
 /// The per-proxy columns, indexed by proxy slot.
@@ -72,6 +75,9 @@ pub(crate) struct ProxyTable {
     pub generation: Vec<u32>,
     pub user: Vec<u64>,
     pub tight: Vec<Aabb>,
+    /// A copy of each leaf's fat box, in slot order: the per-step containment test of every proxy reads
+    /// this column in sequence instead of one scattered tree node per proxy.
+    pub fat: Vec<Aabb>,
     /// Free slots, reused last-freed first.
     pub free: Vec<u32>,
 }
@@ -96,6 +102,7 @@ impl DynamicTree {
             free_node: NULL,
             node_count: 0,
             proxies: ProxyTable::default(),
+            enlarged: Vec::new(),
         }
     }
 
@@ -189,8 +196,7 @@ impl DynamicTree {
 
     /// The box the tree stores for the proxy; it contains the tight box.
     pub fn fat_aabb(&self, id: ProxyId) -> Result<Aabb, Error> {
-        let leaf = self.proxies.leaf[self.slot(id)?];
-        Ok(self.nodes[leaf as usize].aabb)
+        Ok(self.proxies.fat[self.slot(id)?])
     }
 
     /// Adds a proxy with a fat box of `aabb` plus the margin. Rejects NaN, infinite and inverted boxes.
@@ -210,6 +216,7 @@ impl DynamicTree {
                 p.generation.push(0);
                 p.user.push(0);
                 p.tight.push(aabb);
+                p.fat.push(fat);
                 (p.leaf.len() - 1) as u32
             }
         };
@@ -221,6 +228,7 @@ impl DynamicTree {
         self.proxies.leaf[i] = leaf;
         self.proxies.user[i] = user;
         self.proxies.tight[i] = aabb;
+        self.proxies.fat[i] = fat;
         self.insert_leaf(leaf, true);
         Ok(ProxyId {
             index,
@@ -240,15 +248,23 @@ impl DynamicTree {
         Ok(())
     }
 
-    /// Checks a move and records the proxy's new tight box; returns its leaf.
-    fn set_tight(&mut self, id: ProxyId, aabb: Aabb, displacement: Vec3) -> Result<u32, Error> {
+    /// Checks a move and records the proxy's new tight box; returns its slot.
+    fn set_tight(&mut self, id: ProxyId, aabb: Aabb, displacement: Vec3) -> Result<usize, Error> {
         let i = self.slot(id)?;
         check_box(&aabb)?;
         if !displacement.is_finite() {
             return Err(Error::InvalidDisplacement(displacement.to_array()));
         }
         self.proxies.tight[i] = aabb;
-        Ok(self.proxies.leaf[i])
+        Ok(i)
+    }
+
+    /// Gives the leaf of slot `i` a new fat box (the node and the slot's copy); returns the leaf.
+    fn set_fat(&mut self, i: usize, fat: Aabb) -> u32 {
+        self.proxies.fat[i] = fat;
+        let leaf = self.proxies.leaf[i];
+        self.nodes[leaf as usize].aabb = fat;
+        leaf
     }
 
     /// Gives the proxy a new tight box. When the box leaves the fat box (or the fat box has become much
@@ -260,8 +276,8 @@ impl DynamicTree {
         aabb: Aabb,
         displacement: Vec3,
     ) -> Result<bool, Error> {
-        let leaf = self.set_tight(id, aabb, displacement)?;
-        let fat = self.nodes[leaf as usize].aabb;
+        let i = self.set_tight(id, aabb, displacement)?;
+        let fat = self.proxies.fat[i];
         if fat.contains_aabb(&aabb) {
             // Re-insert a box grown far beyond its proxy (after a fast move ended), else keep it.
             let huge = self.fatten(&aabb, displacement * 4.0);
@@ -273,8 +289,9 @@ impl DynamicTree {
                 return Ok(false);
             }
         }
+        let leaf = self.proxies.leaf[i];
         self.remove_leaf(leaf);
-        self.nodes[leaf as usize].aabb = self.fatten(&aabb, displacement);
+        self.set_fat(i, self.fatten(&aabb, displacement));
         self.insert_leaf(leaf, true);
         Ok(true)
     }
@@ -288,13 +305,16 @@ impl DynamicTree {
         aabb: Aabb,
         displacement: Vec3,
     ) -> Result<bool, Error> {
-        let leaf = self.set_tight(id, aabb, displacement)?;
-        if self.nodes[leaf as usize].aabb.contains_aabb(&aabb) {
+        let i = self.set_tight(id, aabb, displacement)?;
+        if self.proxies.fat[i].contains_aabb(&aabb) {
             return Ok(false);
         }
         let fat = self.fatten(&aabb, displacement);
+        let leaf = self.set_fat(i, fat);
         let node = &mut self.nodes[leaf as usize];
-        node.aabb = fat;
+        if node.flags & ENLARGED == 0 {
+            self.enlarged.push(id.index);
+        }
         node.flags |= ENLARGED;
         let mut index = node.parent;
         while index != NULL {

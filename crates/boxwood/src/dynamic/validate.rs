@@ -6,7 +6,7 @@ use super::tree::DynamicTree;
 impl DynamicTree {
     /// Lists every broken invariant (empty when the tree is sound): parent and child links agree, each
     /// node is reached once, heights are exact, interior boxes contain their children, ancestors of
-    /// enlarged nodes are enlarged, each leaf's proxy points back to it, fat boxes contain tight boxes,
+    /// enlarged nodes are enlarged, each leaf's proxy points back to it and holds the leaf's box, fat boxes contain tight boxes,
     /// and the free lists account for every other node and proxy slot.
     pub fn validate(&self) -> Vec<String> {
         let mut problems = Vec::new();
@@ -42,6 +42,11 @@ impl DynamicTree {
                     }
                     match self.proxies.leaf.get(slot) {
                         Some(&l) if l == i => {
+                            if self.proxies.fat[slot] != node.aabb {
+                                problems.push(format!(
+                                    "leaf {i}: the proxy's copy of the fat box differs from the node's"
+                                ));
+                            }
                             let tight = &self.proxies.tight[slot];
                             if !node.aabb.contains_aabb(tight) {
                                 problems.push(format!(
