@@ -1,6 +1,7 @@
 //! Pair sets as sorted vectors of `u64` keys (`min << 32 | max` of the two proxy slots): merging and
 //! differencing are linear scans, and the order is the same for any thread count.
 
+use super::node::prefetch;
 use super::query::overlaps;
 use crate::Aabb;
 
@@ -58,22 +59,6 @@ pub(crate) fn overlapping_into(keys: &[u64], boxes: &[Aabb], out: &mut Vec<u64>)
             out.push(k);
         }
     }
-}
-
-/// Asks for the cache line of `items[i]` (a no-op out of range and on other architectures).
-#[inline(always)]
-pub(crate) fn prefetch<T>(items: &[T], i: usize) {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(item) = items.get(i) {
-        // SAFETY: a prefetch never faults, and the pointer is to a live element anyway.
-        unsafe {
-            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                (item as *const T).cast::<i8>(),
-            )
-        };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (items, i);
 }
 
 /// Calls `begun` for each key of `new` missing from `old` and `ended` for each key of `old` missing from

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use super::node::NULL;
+use super::node::{prefetch, NULL};
 use super::proxy::ProxyId;
 use super::tree::DynamicTree;
 use crate::Aabb;
@@ -94,6 +94,9 @@ impl DynamicTree {
                     continue;
                 }
                 if !c.is_leaf() {
+                    // Its children are read when it is popped: start loading them now.
+                    prefetch(&self.nodes, c.child1 as usize);
+                    prefetch(&self.nodes, c.child2 as usize);
                     stack.push(child);
                     continue;
                 }

@@ -1,7 +1,7 @@
 //! Where a new leaf goes: the sibling that adds the least surface area, found by a greedy descent with
 //! branch-and-bound (the scheme of Box2D v3's `b2FindBestSibling`).
 
-use super::node::{cost, NULL};
+use super::node::{cost, prefetch, NULL};
 use super::tree::DynamicTree;
 use crate::Aabb;
 
@@ -26,6 +26,13 @@ impl DynamicTree {
             inherited += cost(&node.aabb.union(d)) - cost(&node.aabb);
             let (c1, c2) = (node.child1, node.child2);
             let (n1, n2) = (&self.nodes[c1 as usize], &self.nodes[c2 as usize]);
+            // The descent goes on into one of them: load both pairs of grandchildren meanwhile.
+            for n in [n1, n2] {
+                if !n.is_leaf() {
+                    prefetch(&self.nodes, n.child1 as usize);
+                    prefetch(&self.nodes, n.child2 as usize);
+                }
+            }
             let direct1 = cost(&n1.aabb.union(d));
             let direct2 = cost(&n2.aabb.union(d));
             if direct1 + inherited < best_cost {

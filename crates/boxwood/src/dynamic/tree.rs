@@ -402,6 +402,8 @@ impl DynamicTree {
     pub(crate) fn refit_upwards(&mut self, mut index: u32, rotate: bool) {
         while index != NULL {
             let n = self.nodes[index as usize];
+            // The walk is a chain of dependent loads: start the next one early.
+            super::node::prefetch(&self.nodes, n.parent as usize);
             let (c1, c2) = (
                 &self.nodes[n.child1 as usize],
                 &self.nodes[n.child2 as usize],
