@@ -14,8 +14,9 @@ pub enum MoveStrategy {
     /// Remove and re-insert the leaf at once (Box2D 2.4, Bullet): [`DynamicTree::move_proxy`].
     Reinsert,
     /// Grow the leaf and its ancestors in place, then rebuild the enlarged part of the tree once per
-    /// step (Box2D v3): [`DynamicTree::enlarge_proxy`] and [`DynamicTree::rebuild`]. The default: faster
-    /// on every size of the benchmark (docs/BENCHMARKS.md).
+    /// step (Box2D v3), or re-insert the enlarged leaves when they are few: [`DynamicTree::enlarge_proxy`]
+    /// and [`DynamicTree::rebuild`]. The default: faster on every size of the benchmark
+    /// (docs/BENCHMARKS.md).
     #[default]
     EnlargeAndRebuild,
 }
