@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use super::node::NULL;
+use super::node::{prefetch, NULL};
 use super::proxy::ProxyId;
 use super::tree::DynamicTree;
 use crate::Aabb;
@@ -40,7 +40,7 @@ pub(crate) fn segment_span(b: &Aabb, origin: Vec3, inv: Vec3, delta: Vec3, t_max
 
 /// [`Aabb::overlaps`] without short-circuits: six compares and no branch until the end.
 #[inline]
-fn overlaps(a: &Aabb, b: &Aabb) -> bool {
+pub(crate) fn overlaps(a: &Aabb, b: &Aabb) -> bool {
     (a.min.x <= b.max.x)
         & (b.min.x <= a.max.x)
         & (a.min.y <= b.max.y)
@@ -94,6 +94,9 @@ impl DynamicTree {
                     continue;
                 }
                 if !c.is_leaf() {
+                    // Its children are read when it is popped: start loading them now.
+                    prefetch(&self.nodes, c.child1 as usize);
+                    prefetch(&self.nodes, c.child2 as usize);
                     stack.push(child);
                     continue;
                 }
