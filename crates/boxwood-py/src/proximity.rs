@@ -6,7 +6,6 @@ use boxwood::scene::ClosedMesh;
 use boxwood::{ClosestPoint, MeshBvh, TriangleMesh};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use rayon::prelude::*;
 
 use crate::arrays::{column, rows_of};
 use crate::{arrays, errors, threads};
@@ -66,16 +65,9 @@ pub fn closest_point(
             "max_distance must not be negative, got {max_distance}"
         )));
     }
+    // Queried in Morton order, each search bounded by its neighbour's answer.
     let found = threads::detached(py, num_threads, || {
-        if max_distance == f32::INFINITY {
-            // Queried in Morton order: faster on scattered points, the same answers.
-            bvh.closest_points(&points)
-        } else {
-            points
-                .par_iter()
-                .map(|&p| bvh.closest_point_within(p, max_distance))
-                .collect()
-        }
+        bvh.closest_points_within(&points, max_distance)
     })?;
     let n = found.len();
     let (mut at, mut distance) = (Vec::with_capacity(3 * n), Vec::with_capacity(n));

@@ -4,7 +4,7 @@
 mod common;
 
 use boxwood::geometry::{closest_point_on_triangle, is_degenerate, Sphere};
-use boxwood::{Aabb, BuildConfig, BuilderKind, Bvh, MeshBvh, TriangleMesh, Vec3};
+use boxwood::{Aabb, BuildConfig, BuilderKind, Bvh, ClosestPoint, MeshBvh, TriangleMesh, Vec3};
 use common::{load_shared, sphere, triangle_soup, Rng};
 use proptest::prelude::*;
 
@@ -28,7 +28,11 @@ fn brute_distance_of(mesh: &TriangleMesh, p: Vec3, i: usize) -> f64 {
 /// Checks the closest point of `bvh` at `p` against brute force: the same distance (up to rounding),
 /// a point on the reported triangle whose barycentrics reproduce it, and a non-degenerate triangle.
 fn check_closest(mesh: &TriangleMesh, bvh: &MeshBvh, p: Vec3, what: &str) {
-    let got = bvh.closest_point(p);
+    check_found(mesh, bvh.closest_point(p), p, what);
+}
+
+/// [`check_closest`] of a result found by any query.
+fn check_found(mesh: &TriangleMesh, got: Option<ClosestPoint>, p: Vec3, what: &str) {
     let expected = brute_distance(mesh, p);
     match (got, expected) {
         (None, None) => {}
@@ -113,6 +117,16 @@ fn batch_closest_points_equal_single_queries_for_any_thread_count() {
             .build()
             .unwrap();
         assert_eq!(pool.install(|| bvh.closest_points(&points)), single);
+        // Within a radius too: some points find nothing, and their neighbours' bounds must not leak.
+        let within: Vec<_> = points
+            .iter()
+            .map(|&p| bvh.closest_point_within(p, 0.3))
+            .collect();
+        assert!(within.iter().any(Option::is_none) && within.iter().any(Option::is_some));
+        assert_eq!(
+            pool.install(|| bvh.closest_points_within(&points, 0.3)),
+            within
+        );
     }
     assert!(single[5000..].iter().all(Option::is_none));
 }
@@ -277,14 +291,19 @@ fn huge_and_tiny_coordinates() {
         let mesh =
             TriangleMesh::new(positions.iter().map(|&p| p * scale).collect(), indices).unwrap();
         let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
-        for p in soup_points(&mut rng, 50, -2.0, 12.0) {
-            let p = p * scale;
-            let got = bvh.closest_point(p).unwrap().distance as f64;
+        let points: Vec<Vec3> = soup_points(&mut rng, 50, -2.0, 12.0)
+            .into_iter()
+            .map(|p| p * scale)
+            .collect();
+        for (&p, batch) in points.iter().zip(bvh.closest_points(&points)) {
             let expected = brute_distance(&mesh, p).unwrap();
-            assert!(
-                (got - expected).abs() <= 1e-5 * expected.max(scale as f64 * 1e-3),
-                "scale {scale}"
-            );
+            for got in [bvh.closest_point(p), batch] {
+                let got = got.unwrap().distance as f64;
+                assert!(
+                    (got - expected).abs() <= 1e-5 * expected.max(scale as f64 * 1e-3),
+                    "scale {scale}"
+                );
+            }
         }
     }
     let mut rng = Rng(17);
@@ -293,12 +312,17 @@ fn huge_and_tiny_coordinates() {
     let far = Vec3::new(1e6, -3e6, 2e6);
     let mesh = TriangleMesh::new(positions.iter().map(|&p| p + far).collect(), indices).unwrap();
     let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
-    for p in soup_points(&mut rng, 50, -2.0, 12.0) {
-        let p = p + far;
-        let got = bvh.closest_point(p).unwrap().distance as f64;
+    let points: Vec<Vec3> = soup_points(&mut rng, 50, -2.0, 12.0)
+        .into_iter()
+        .map(|p| p + far)
+        .collect();
+    for (&p, batch) in points.iter().zip(bvh.closest_points(&points)) {
         let expected = brute_distance(&mesh, p).unwrap();
-        // Coordinates near 3e6 are exact to 0.25; the distance can be no better.
-        assert!((got - expected).abs() <= 1.0, "{got} vs {expected}");
+        for got in [bvh.closest_point(p), batch] {
+            let got = got.unwrap().distance as f64;
+            // Coordinates near 3e6 are exact to 0.25; the distance can be no better.
+            assert!((got - expected).abs() <= 1.0, "{got} vs {expected}");
+        }
     }
 }
 
@@ -312,15 +336,21 @@ fn real_meshes_match_brute_force() {
         let b = mesh.bounds();
         let diagonal = (b.max - b.min).length();
         let mut rng = Rng(8);
-        for i in 0..120 {
-            // Points near vertices (on the surface, and off it) and anywhere around the mesh.
-            let p = if i % 2 == 0 {
-                mesh.positions()[rng.next_u64() as usize % mesh.vertex_count()]
-                    + rng.vec3(-0.02, 0.02) * diagonal
-            } else {
-                b.min + (b.max - b.min) * rng.vec3(-0.2, 1.2)
-            };
+        // Points near vertices (on the surface, and off it) and anywhere around the mesh.
+        let points: Vec<Vec3> = (0..120)
+            .map(|i| {
+                if i % 2 == 0 {
+                    mesh.positions()[rng.next_u64() as usize % mesh.vertex_count()]
+                        + rng.vec3(-0.02, 0.02) * diagonal
+                } else {
+                    b.min + (b.max - b.min) * rng.vec3(-0.2, 1.2)
+                }
+            })
+            .collect();
+        // The batch bounds each search by its Morton neighbour's answer: the same answers.
+        for (&p, batch) in points.iter().zip(bvh.closest_points(&points)) {
             check_closest(&mesh, &bvh, p, name);
+            check_found(&mesh, batch, p, name);
         }
     }
 }
