@@ -61,11 +61,19 @@ impl Bin {
 
 /// The bins of the three axes, `[axis][bin]`; fixed-size rows so that a bin index masked below
 /// [`MAX_BINS`] needs no bounds check in the binning loop.
-pub(crate) struct Bins([[Bin; MAX_BINS]; 3]);
+pub(crate) struct Bins {
+    rows: [[Bin; MAX_BINS]; 3],
+    /// The sweep's half area and count of the bins right of each boundary: kept here rather than in
+    /// arrays cleared for every node.
+    right: [(f32, u32); MAX_BINS],
+}
 
 impl Default for Bins {
     fn default() -> Self {
-        Bins([[Bin::EMPTY; MAX_BINS]; 3])
+        Bins {
+            rows: [[Bin::EMPTY; MAX_BINS]; 3],
+            right: [(0.0, 0); MAX_BINS],
+        }
     }
 }
 
@@ -179,10 +187,10 @@ impl BinnedSplit {
 
 /// Bins a run into the first `map.count` bins of each axis.
 fn bin_run(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
-    for row in &mut bins.0 {
+    for row in &mut bins.rows {
         row[..map.count].fill(Bin::EMPTY);
     }
-    let [xs, ys, zs] = &mut bins.0;
+    let [xs, ys, zs] = &mut bins.rows;
     for p in prims {
         let [x, y, z] = map.bins(p.centroid.into());
         xs[x].add(p);
@@ -203,7 +211,7 @@ fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
                 own
             })
             .reduce_with(|mut a, b| {
-                for (a, b) in a.0.iter_mut().zip(&b.0) {
+                for (a, b) in a.rows.iter_mut().zip(&b.rows) {
                     a.iter_mut().zip(b).for_each(|(a, b)| a.merge(b));
                 }
                 a
@@ -218,30 +226,28 @@ fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
 
 /// The cheapest boundary between `nb` bins: `(axis, bin, cost)`, splitting before `bin`, the cost in
 /// units of half area times primitive count.
-fn best_boundary(nb: usize, bins: &Bins, extent: Vec3A) -> Option<(usize, usize, f32)> {
+fn best_boundary(nb: usize, bins: &mut Bins, extent: Vec3A) -> Option<(usize, usize, f32)> {
     let mut best: Option<(usize, usize, f32)> = None;
     for axis in 0..3 {
         if extent[axis] <= 0.0 {
             continue;
         }
-        let row = &bins.0[axis][..nb];
-        // right_area[i], right_count[i]: of bins i.. .
-        let mut right_area = [0.0f32; MAX_BINS];
-        let mut right_count = [0u32; MAX_BINS];
+        let row = &bins.rows[axis][..nb];
+        // right[i]: the half area and count of bins i.. .
+        let right = &mut bins.right;
         let mut acc = Bin::EMPTY;
         for i in (1..nb).rev() {
             acc.merge(&row[i]);
-            right_area[i] = acc.half_area();
-            right_count[i] = acc.count;
+            right[i] = (acc.half_area(), acc.count);
         }
         let mut left = Bin::EMPTY;
         for i in 1..nb {
             left.merge(&row[i - 1]);
-            let (nl, nr) = (left.count, right_count[i]);
+            let (nl, (right_area, nr)) = (left.count, right[i]);
             if nl == 0 || nr == 0 {
                 continue;
             }
-            let c = left.half_area() * nl as f32 + right_area[i] * nr as f32;
+            let c = left.half_area() * nl as f32 + right_area * nr as f32;
             if best.is_none_or(|b| c < b.2) {
                 best = Some((axis, i, c));
             }
