@@ -65,7 +65,7 @@ pub fn closest_point(
             "max_distance must not be negative, got {max_distance}"
         )));
     }
-    // Queried in Morton order, each search bounded by its neighbour's answer.
+    // Queried in Morton order: faster on scattered points, the same answers.
     let found = threads::detached(py, num_threads, || {
         bvh.closest_points_within(&points, max_distance)
     })?;

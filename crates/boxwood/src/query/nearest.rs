@@ -55,7 +55,7 @@ impl QueryPoint {
 
 /// The squared search radius for `max_distance`, `None` for a query that can find nothing (a NaN or
 /// infinite point, a NaN or negative radius).
-pub(crate) fn search_limit(point: Vec3, max_distance: f32) -> Option<f32> {
+fn search_limit(point: Vec3, max_distance: f32) -> Option<f32> {
     (point.is_finite() && max_distance >= 0.0).then_some(max_distance * max_distance)
 }
 
@@ -87,23 +87,9 @@ impl Bvh {
         &self,
         point: Vec3,
         max_distance: f32,
-        distance_squared: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
-    ) -> Option<(f32, H)> {
-        let limit = search_limit(point, max_distance)?;
-        self.closest_primitive_within_squared(point, limit, distance_squared)
-    }
-
-    /// [`Bvh::closest_primitive`] with the limit given squared (`limit >= 0`) and `point` finite: a
-    /// bound that a caller computed as a squared distance is used exactly, with no square root that
-    /// could round it below the primitive it came from.
-    #[inline]
-    pub(crate) fn closest_primitive_within_squared<H>(
-        &self,
-        point: Vec3,
-        mut limit: f32,
         mut distance_squared: impl FnMut(u32, u32, f32) -> Option<(f32, H)>,
     ) -> Option<(f32, H)> {
-        debug_assert!(point.is_finite() && limit >= 0.0);
+        let mut limit = search_limit(point, max_distance)?;
         let q = QueryPoint::new(point);
         let root_key = self
             .nodes()

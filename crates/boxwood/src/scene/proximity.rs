@@ -4,27 +4,12 @@
 //! Degenerate triangles, stored as NaN by [`MeshBvh`], measure as NaN and are never returned: the
 //! queries see only triangles of nonzero area.
 
-use glam::{Affine3A, Vec3, Vec3A};
+use glam::{Affine3A, Vec3};
 
 use super::MeshBvh;
 use crate::build::morton::morton30;
 use crate::geometry::{closest_point_on_triangle, triangles_intersect, Sphere, TriangleFeature};
-use crate::query::search_limit;
-use crate::{parallel, Aabb};
-
-/// Points per run of a batch query: each run is one thread's sequence of Morton-ordered points.
-const MORTON_RUN: usize = 256;
-
-/// The squared distance from `p` to the box of `corners` grown by `slack` on every side: a lower bound
-/// on the computed distance to the triangle (NaN for NaN corners).
-#[inline(always)]
-fn box_gap_squared(p: Vec3, corners: &[Vec3; 3], slack: f32) -> f32 {
-    let [a, b, c] = corners.map(Vec3A::from);
-    let p = Vec3A::from(p);
-    let (min, max) = (a.min(b).min(c), a.max(b).max(c));
-    let gap = ((min - p).max(p - max) - Vec3A::splat(slack)).max(Vec3A::ZERO);
-    gap.length_squared() * (1.0 - 4.0 * f32::EPSILON)
-}
+use crate::parallel;
 
 /// The point of a mesh closest to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,123 +55,50 @@ impl MeshBvh {
     /// query faster: whole subtrees are skipped from the start.
     #[inline]
     pub fn closest_point_within(&self, point: Vec3, max_distance: f32) -> Option<ClosestPoint> {
-        let limit = search_limit(point, max_distance)?;
-        self.closest_point_squared(point, limit, self.rounding_slack())
-            .map(|(c, _)| c)
-    }
-
-    /// [`MeshBvh::closest_point`] of every point, in parallel (with the `parallel` feature).
-    ///
-    /// The points are queried in Morton order, so that neighbouring queries share the tree's cache
-    /// lines, and each search starts bounded by the distance to the triangle found for the point before
-    /// it, which for near neighbours is almost the answer: whole subtrees are skipped from the start.
-    /// The results come back in input order, the same for any thread count. Each is
-    /// [`MeshBvh::closest_point`]'s distance up to rounding (a few ulps of the coordinates); where two
-    /// triangles are that close to a tie, either may be reported.
-    pub fn closest_points(&self, points: &[Vec3]) -> Vec<Option<ClosestPoint>> {
-        self.closest_points_within(points, f32::INFINITY)
-    }
-
-    /// [`MeshBvh::closest_points`] within `max_distance`, as [`MeshBvh::closest_point_within`].
-    pub fn closest_points_within(
-        &self,
-        points: &[Vec3],
-        max_distance: f32,
-    ) -> Vec<Option<ClosestPoint>> {
-        let slack = self.rounding_slack();
-        self.map_in_morton_order(points, || {
-            let mut previous = None;
-            move |point: Vec3| {
-                let limit = search_limit(point, max_distance)?;
-                let bound = previous.map_or(limit, |slot| {
-                    self.bound_through(point, slot, slack).min(limit)
-                });
-                let found = self.closest_point_squared(point, bound, slack);
-                previous = found.map(|(_, slot)| slot).or(previous);
-                found.map(|(c, _)| c)
-            }
-        })
-    }
-
-    /// How far a computed closest point may lie from the true one, as a distance: rounding in the
-    /// triangle test and in box distances grows with the coordinates' magnitude, not with the distance.
-    fn rounding_slack(&self) -> f32 {
-        let b = self
-            .bvh()
-            .nodes()
-            .first()
-            .map_or(Aabb::EMPTY, |n| n.bounds());
-        64.0 * f32::EPSILON * b.min.abs().max(b.max.abs()).max_element()
-    }
-
-    /// A squared search radius that surely holds every triangle at most as far from `point` as the one
-    /// at `slot`, rounding included; infinite for a degenerate triangle.
-    fn bound_through(&self, point: Vec3, slot: u32, slack: f32) -> f32 {
-        let c = closest_point_on_triangle(point, &self.triangle_at_slot(slot));
-        let d = (point - c.point).length() + 2.0 * slack;
-        let bound = d * d * (1.0 + 4.0 * f32::EPSILON);
-        if bound.is_nan() {
-            f32::INFINITY
-        } else {
-            bound
-        }
-    }
-
-    /// The closest point within the squared `limit` of a finite `point`, and its triangle's slot.
-    #[inline]
-    fn closest_point_squared(
-        &self,
-        point: Vec3,
-        limit: f32,
-        slack: f32,
-    ) -> Option<(ClosestPoint, u32)> {
-        let (d2, (slot, prim, c)) =
+        let (d2, (prim, c)) =
             self.bvh()
-                .closest_primitive_within_squared(point, limit, |slot, id, limit| {
-                    let corners = self.triangle_at_slot(slot);
-                    // The triangle's box, grown by the rounding slack, is a cheap lower bound: most
-                    // candidates that cannot win stop here (NaN corners pass, and measure as NaN).
-                    if box_gap_squared(point, &corners, slack) > limit {
-                        return None;
-                    }
-                    let c = closest_point_on_triangle(point, &corners);
-                    Some(((point - c.point).length_squared(), (slot, id, c)))
+                .closest_primitive(point, max_distance, |slot, id, _| {
+                    let c = closest_point_on_triangle(point, &self.triangle_at_slot(slot));
+                    Some(((point - c.point).length_squared(), (id, c)))
                 })?;
-        let closest = ClosestPoint {
+        Some(ClosestPoint {
             point: c.point,
             distance: d2.sqrt(),
             prim,
             u: c.u,
             v: c.v,
             feature: c.feature,
-        };
-        Some((closest, slot))
+        })
+    }
+
+    /// [`MeshBvh::closest_point`] of every point, in parallel (with the `parallel` feature). The
+    /// points are queried in Morton order, so that neighbouring queries share the tree's cache lines
+    /// (twice as fast on scattered points), and the results are put back in input order; each result
+    /// is exactly that of [`MeshBvh::closest_point`], whatever the thread count.
+    pub fn closest_points(&self, points: &[Vec3]) -> Vec<Option<ClosestPoint>> {
+        self.closest_points_within(points, f32::INFINITY)
+    }
+
+    /// [`MeshBvh::closest_points`] within `max_distance`: each result is exactly that of
+    /// [`MeshBvh::closest_point_within`].
+    pub fn closest_points_within(
+        &self,
+        points: &[Vec3],
+        max_distance: f32,
+    ) -> Vec<Option<ClosestPoint>> {
+        self.map_in_morton_order(points, |p| self.closest_point_within(p, max_distance))
     }
 
     /// `query` of every point, run in the Morton order of the points within the tree's box, returned in
-    /// input order. `query()` makes the query for one run of [`MORTON_RUN`] consecutive points, so a
-    /// query may carry what it learnt from one point to the next; runs are fixed, whatever the threads.
-    fn map_in_morton_order<R: Send + Copy, Q: FnMut(Vec3) -> R>(
+    /// input order.
+    fn map_in_morton_order<R: Send + Copy>(
         &self,
         points: &[Vec3],
-        query: impl Fn() -> Q + Sync + Send,
+        query: impl Fn(Vec3) -> R + Sync,
     ) -> Vec<R> {
-        // Each word names a point in its low half.
-        let run_all = |order: &[u64]| {
-            parallel::map_chunks(order, MORTON_RUN, |run| {
-                let mut q = query();
-                run.iter()
-                    .map(|&w| q(points[w as u32 as usize]))
-                    .collect::<Vec<R>>()
-            })
-            .concat()
-        };
         let root = match self.bvh().nodes().first() {
             Some(root) if points.len() <= u32::MAX as usize => root,
-            _ => {
-                let identity: Vec<u64> = (0..points.len() as u64).collect();
-                return run_all(&identity);
-            }
+            _ => return parallel::map(points, |&p| query(p)),
         };
         // Code in the high half, index in the low half: sorting the words sorts by code, stably.
         let codes = morton30(points, &root.bounds());
@@ -196,7 +108,7 @@ impl MeshBvh {
             .map(|(i, &c)| (c as u64) << 32 | i as u64)
             .collect();
         order.sort_unstable();
-        let found = run_all(&order);
+        let found = parallel::map(&order, |&w| query(points[w as u32 as usize]));
         let mut out = found.clone();
         for (&w, r) in order.iter().zip(found) {
             out[w as u32 as usize] = r;
