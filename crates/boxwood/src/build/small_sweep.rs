@@ -41,8 +41,8 @@ fn half_area(p: &PrimRef) -> f32 {
 }
 
 /// Two primitives have one split: what the sweep below finds for them (x wins the tie between axes,
-/// the pair in x-centroid order), without sorting three times. Every node just above the leaves of a
-/// tree with one primitive per leaf (a TLAS) is one of these.
+/// the pair in x-centroid order), without sorting three times. Nodes of two are common at the bottom
+/// of every tree.
 fn pair_split(prims: &[PrimRef]) -> SmallSplit {
     let mut order = [0u8; MAX_BINS];
     if sortable_bits(prims[1].centroid.x) < sortable_bits(prims[0].centroid.x) {
