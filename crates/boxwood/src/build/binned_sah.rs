@@ -9,7 +9,7 @@
 
 use glam::{Vec3A, Vec3Swizzles};
 
-use super::partition::{partition_by, Partition};
+use super::partition::{partition_by, partition_into, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
 use super::small_sweep;
 use super::top_down::{Decision, NodeInfo, SplitRule};
@@ -27,7 +27,7 @@ const PARALLEL_BINNING_MIN: usize = 1 << 16;
 pub(crate) struct Bin {
     min: Vec3A,
     max: Vec3A,
-    count: u32,
+    pub(crate) count: u32,
 }
 
 impl Bin {
@@ -182,6 +182,14 @@ impl BinnedSplit {
     pub fn partition(&self, prims: &mut [PrimRef]) -> Option<Partition> {
         let (map, axis) = (&self.map, self.axis);
         partition_by(prims, |p| map.bin(p.centroid[axis], axis) < self.boundary)
+    }
+
+    /// The same split written from `src` into `dst`, without branches ([`partition_into`]).
+    pub fn partition_into(&self, src: &[PrimRef], dst: &mut [PrimRef]) -> Option<Partition> {
+        let (map, axis) = (&self.map, self.axis);
+        partition_into(src, dst, |p| {
+            map.bin(p.centroid[axis], axis) < self.boundary
+        })
     }
 }
 

@@ -240,9 +240,6 @@ impl Bvh {
                 centroids.len()
             )));
         }
-        if boxes.len() >= u32::MAX as usize / 2 {
-            return Err(Error::TooLarge { count: boxes.len() });
-        }
         if let Some(primitive) = (0..boxes.len())
             .find(|&i| boxes[i].is_empty() || !boxes[i].is_finite() || !centroids[i].is_finite())
         {
@@ -251,6 +248,20 @@ impl Bvh {
                 min: boxes[primitive].min.to_array(),
                 max: boxes[primitive].max.to_array(),
             });
+        }
+        Self::build_valid(boxes, centroids, config)
+    }
+
+    /// [`Bvh::build_with_centroids`] for boxes and centroids known to be valid (a config that passed
+    /// its check, one finite centroid per finite, non-empty box): callers that made the boxes
+    /// themselves skip the pass over them.
+    pub(crate) fn build_valid(
+        boxes: &[Aabb],
+        centroids: &[Vec3],
+        config: &BuildConfig,
+    ) -> Result<Bvh, Error> {
+        if boxes.len() >= u32::MAX as usize / 2 {
+            return Err(Error::TooLarge { count: boxes.len() });
         }
         let mut bvh = match config.builder {
             BuilderKind::Median => top_down::build(&median::MedianSplit, boxes, centroids, config),

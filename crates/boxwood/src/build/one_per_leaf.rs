@@ -4,13 +4,14 @@
 //! The general driver ([`super::top_down`]) serves any leaf size: it keeps slots with gaps for
 //! multi-primitive leaves, closes them in a compaction pass, and sorts small nodes for an exact sweep.
 //! With one primitive per leaf none of that is needed. A subtree over `n` primitives has exactly
-//! `2n - 1` nodes, so every node is written where it stays. Small nodes are binned like large ones, with
-//! fewer bins: at the bottom of the tree, where most nodes are, sorting three axes costs more than the
-//! exact sweep gains.
+//! `2n - 1` nodes, so every node is written where it stays. Nodes are binned with fewer bins as they get
+//! smaller (at the bottom of the tree, where most nodes are, sorting three axes costs more than the
+//! exact sweep gains), and the smallest try every split. A binned split is written into a second buffer
+//! without branches; the children then partition back into the first.
 
 use bytemuck::Zeroable;
 
-use super::binned_sah::{BinnedSplit, Bins};
+use super::binned_sah::{Bin, BinnedSplit, Bins};
 use super::partition::{count_median, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
 use super::top_down::{prim_refs, run_bounds, PARALLEL_SUBTREE_MIN};
@@ -27,11 +28,15 @@ pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) ->
         return Bvh::default();
     }
     let mut prims = prim_refs(boxes, centroids);
+    let mut spare = prims.clone();
+    let mut prim_indices = vec![0; n];
     let bounds = run_bounds(&prims);
     let mut nodes = vec![Node::zeroed(); 2 * n - 1];
     let (root, descendants) = nodes.split_at_mut(1);
     let task = Task {
         prims: &mut prims,
+        spare: &mut spare,
+        ids: &mut prim_indices,
         first: 0,
         bounds,
         depth: 0,
@@ -40,14 +45,16 @@ pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) ->
     };
     let (root_node, depth) = subtree(config, &mut Bins::default(), task);
     root[0] = root_node;
-    let prim_indices = prims.iter().map(|p| p.id).collect();
     Bvh::from_parts_unchecked(nodes, prim_indices, depth)
 }
 
-/// A subtree to build: its primitives (at `first` onwards in the final order), their bounds, its
-/// root's depth, and the `2n - 2` slots of its descendants (global index `slot_base` onwards).
+/// A subtree to build: its primitives, as much room again to partition them into, the slice of the
+/// final primitive order it fills (global index `first` onwards), their bounds, its root's depth, and
+/// the `2n - 2` slots of its descendants (global index `slot_base` onwards).
 struct Task<'a> {
     prims: &'a mut [PrimRef],
+    spare: &'a mut [PrimRef],
+    ids: &'a mut [u32],
     first: u32,
     bounds: RunBounds,
     depth: u32,
@@ -64,6 +71,8 @@ fn bin_count(n: usize, max: usize) -> usize {
 fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     let Task {
         prims,
+        spare,
+        ids,
         first,
         bounds,
         depth,
@@ -73,15 +82,26 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     let n = prims.len();
     let node_box = bounds.bounds();
     if n == 1 {
+        ids[0] = prims[0].id;
         return (Node::leaf(&node_box, first, 1), depth);
     }
-    let partition = split(prims, &bounds, depth, config, bins);
+    let (partition, moved) = split(prims, spare, &bounds, depth, config, bins);
+    // The children's primitives are where the split left them; the other buffer is their room.
+    let (prims, spare) = if moved {
+        (spare, prims)
+    } else {
+        (prims, spare)
+    };
     let nl = partition.left_count;
     let (left_prims, right_prims) = prims.split_at_mut(nl);
+    let (left_spare, right_spare) = spare.split_at_mut(nl);
+    let (left_ids, right_ids) = ids.split_at_mut(nl);
     let (pair, descendants) = slots.split_at_mut(2);
     let (left_slots, right_slots) = descendants.split_at_mut(2 * nl - 2);
     let left = Task {
         prims: left_prims,
+        spare: left_spare,
+        ids: left_ids,
         first,
         bounds: partition.left,
         depth: depth + 1,
@@ -90,6 +110,8 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     };
     let right = Task {
         prims: right_prims,
+        spare: right_spare,
+        ids: right_ids,
         first: first + nl as u32,
         bounds: partition.right,
         depth: depth + 1,
@@ -112,20 +134,125 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     )
 }
 
-/// The split of a node of at least two primitives: the cheapest bin boundary, or the count median when
-/// the node is too deep or no boundary separates its centroids.
+/// Nodes of at most this many primitives try every split into two sides (1 for two primitives, 3 for
+/// three, 7 for four): about half the interior nodes, where binning three axes costs more than that.
+const EXHAUSTIVE_MAX: usize = 4;
+
+/// The split of a node of at least two primitives: the cheapest of all splits of a small node, in
+/// place; the cheapest bin boundary of a larger one, written into `spare` (then `true` comes back); or
+/// the count median in place when the node is too deep or no boundary separates its centroids.
 fn split(
     prims: &mut [PrimRef],
+    spare: &mut [PrimRef],
     bounds: &RunBounds,
     depth: u32,
     config: &BuildConfig,
     bins: &mut Bins,
-) -> Partition {
-    let axis = bounds.centroid_bounds().largest_axis();
-    if prims.len() == 2 || depth >= config.max_depth {
-        return count_median(prims, axis);
+) -> (Partition, bool) {
+    if depth < config.max_depth {
+        if prims.len() <= EXHAUSTIVE_MAX {
+            return (exhaustive_split(prims), false);
+        }
+        let count = bin_count(prims.len(), config.bins);
+        let binned = BinnedSplit::find(prims, bounds, count, bins)
+            .and_then(|s| s.partition_into(prims, spare));
+        if let Some(partition) = binned {
+            return (partition, true);
+        }
     }
-    BinnedSplit::find(prims, bounds, bin_count(prims.len(), config.bins), bins)
-        .and_then(|s| s.partition(prims))
-        .unwrap_or_else(|| count_median(prims, axis))
+    let axis = bounds.centroid_bounds().largest_axis();
+    (count_median(prims, axis), false)
+}
+
+/// The split of 2 to [`EXHAUSTIVE_MAX`] primitives with the least SAH cost, the left side moved to the
+/// front in order.
+fn exhaustive_split(prims: &mut [PrimRef]) -> Partition {
+    let n = prims.len();
+    debug_assert!((2..=EXHAUSTIVE_MAX).contains(&n));
+    // A split is the bit mask of its left side; the last primitive always goes right, so each split
+    // is tried once. Costs are finite (the boxes are) or, for boxes near `f32::MAX`, infinite, in
+    // which case the first split stands.
+    let goes_left = |mask: u32, i: usize| mask >> i & 1 == 1;
+    // Of equal costs, the most even split wins, so equal boxes give a balanced tree.
+    let imbalance = |mask: u32| (2 * mask.count_ones() as usize).abs_diff(n);
+    let mut best = (f32::INFINITY, 1);
+    for mask in 1..1u32 << (n - 1) {
+        let (mut left, mut right) = (Bin::EMPTY, Bin::EMPTY);
+        for (i, p) in prims.iter().enumerate() {
+            if goes_left(mask, i) {
+                left.add(p);
+            } else {
+                right.add(p);
+            }
+        }
+        let cost = left.half_area() * left.count as f32 + right.half_area() * right.count as f32;
+        if cost < best.0 || (cost == best.0 && imbalance(mask) < imbalance(best.1)) {
+            best = (cost, mask);
+        }
+    }
+    let mask = best.1;
+    let mut ordered = [prims[0]; EXHAUSTIVE_MAX];
+    let mut k = 0;
+    for left_side in [true, false] {
+        for (i, p) in prims.iter().enumerate() {
+            if goes_left(mask, i) == left_side {
+                ordered[k] = *p;
+                k += 1;
+            }
+        }
+    }
+    prims.copy_from_slice(&ordered[..n]);
+    let left_count = mask.count_ones() as usize;
+    Partition {
+        left_count,
+        left: RunBounds::of(&prims[..left_count]),
+        right: RunBounds::of(&prims[left_count..]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn prims(boxes: &[Aabb]) -> Vec<PrimRef> {
+        let centroids: Vec<Vec3> = boxes.iter().map(Aabb::centroid).collect();
+        prim_refs(boxes, &centroids)
+    }
+
+    fn ids(prims: &[PrimRef]) -> Vec<u32> {
+        let mut ids: Vec<u32> = prims.iter().map(|p| p.id).collect();
+        ids.sort_unstable();
+        ids
+    }
+
+    #[test]
+    fn small_nodes_split_apart_their_clusters() {
+        let unit = |x: f32| Aabb::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x + 1.0, 1.0, 1.0));
+        // Interleaved, so that no split by position in the run is the answer.
+        let mut run = prims(&[unit(0.0), unit(10.0), unit(0.5), unit(10.5)]);
+        let split = exhaustive_split(&mut run);
+        assert_eq!(split.left_count, 2);
+        let (left, right) = run.split_at(2);
+        let mut sides = [ids(left), ids(right)];
+        sides.sort();
+        assert_eq!(sides, [vec![0, 2], vec![1, 3]]);
+        assert_eq!(split.left.bounds(), unit(0.0).union(&unit(0.5)));
+        // Three: the far one alone.
+        let mut run = prims(&[unit(0.0), unit(20.0), unit(0.5)]);
+        let split = exhaustive_split(&mut run);
+        let lone = if split.left_count == 1 {
+            &run[..1]
+        } else {
+            &run[2..]
+        };
+        assert_eq!(ids(lone), [1]);
+    }
+
+    #[test]
+    fn equal_boxes_split_evenly() {
+        let same = vec![Aabb::new(Vec3::ZERO, Vec3::ONE); 4];
+        let mut run = prims(&same);
+        assert_eq!(exhaustive_split(&mut run).left_count, 2);
+        assert_eq!(ids(&run), [0, 1, 2, 3]);
+    }
 }

@@ -41,6 +41,35 @@ pub(crate) fn partition_by(
     })
 }
 
+/// Like [`partition_by`], but from `src` into `dst` (as long), without a branch on the side: every
+/// primitive is stored at both the next left and the next right position of `dst` and only the cursor
+/// of its side moves on. A split plane through a node sends primitives either way at random, so the
+/// branch of the in-place version is mispredicted about half the time. The right side ends up in
+/// reverse order, which only changes the order of equal work below.
+#[inline]
+pub(crate) fn partition_into(
+    src: &[PrimRef],
+    dst: &mut [PrimRef],
+    mut goes_left: impl FnMut(&PrimRef) -> bool,
+) -> Option<Partition> {
+    let n = src.len();
+    let dst = &mut dst[..n];
+    let (mut left, mut right) = (0, n);
+    for p in src {
+        let is_left = goes_left(p);
+        // Both stores are in bounds: `left` counts the lefts so far and `right` is above it.
+        dst[left] = *p;
+        dst[right - 1] = *p;
+        left += usize::from(is_left);
+        right -= usize::from(!is_left);
+    }
+    (left > 0 && left < n).then(|| Partition {
+        left_count: left,
+        left: RunBounds::of(&dst[..left]),
+        right: RunBounds::of(&dst[left..]),
+    })
+}
+
 /// Splits at the count median along `axis`, ordering by centroid and then by primitive index so the
 /// result is unique even when centroids coincide. Needs at least two primitives.
 pub(crate) fn count_median(prims: &mut [PrimRef], axis: usize) -> Partition {

@@ -6,7 +6,7 @@ use glam::{Affine3A, Vec3};
 use super::geometry::{Blas, BlasHit};
 use super::{GeometryId, InstanceId};
 use crate::geometry::ray_through;
-use crate::{Aabb, BuildConfig, BuilderKind, Bvh, Error, Ray};
+use crate::{parallel, Aabb, BuildConfig, BuilderKind, Bvh, Error, Ray};
 
 /// What a ray reports of the closest instance hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,22 +49,20 @@ pub(crate) struct Tlas {
 }
 
 impl Tlas {
-    /// Builds over `entries` with their world boxes (finite, non-empty).
+    /// Builds over the instances' world boxes (finite, non-empty) and their centroids; `entry(i)`
+    /// describes the instance of box `i`, asked for in the tree's leaf order.
     pub fn build(
-        entries: &[TlasEntry],
         boxes: &[Aabb],
+        centroids: &[Vec3],
         builder: BuilderKind,
+        entry: impl Fn(u32) -> TlasEntry + Sync,
     ) -> Result<Self, Error> {
         let config = BuildConfig {
             max_leaf_size: TLAS_LEAF_SIZE,
             ..BuildConfig::new(builder)
         };
-        let bvh = Bvh::build(boxes, &config)?;
-        let entries = bvh
-            .prim_indices()
-            .iter()
-            .map(|&i| entries[i as usize])
-            .collect();
+        let bvh = Bvh::build_valid(boxes, centroids, &config)?;
+        let entries = parallel::map(bvh.prim_indices(), |&i| entry(i));
         Ok(Self { bvh, entries })
     }
 

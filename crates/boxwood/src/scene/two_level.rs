@@ -7,7 +7,7 @@ use super::custom::CustomPrimitives;
 use super::geometry::{Blas, CustomBlas, TriangleBlas};
 use super::tlas::{Tlas, TlasEntry};
 use super::{GeometryId, Instance, InstanceId, SceneHit, Update, UpdatePolicy};
-use crate::{Aabb, BuildConfig, BuilderKind, Error, Ray, Transform, TriangleMesh};
+use crate::{parallel, Aabb, BuildConfig, BuilderKind, Error, Ray, Transform, TriangleMesh};
 
 /// Geometries and instances of them, traced through a TLAS over the instances and one BVH per geometry
 /// (the structure of DXR, Vulkan RT and Embree).
@@ -291,18 +291,22 @@ impl Scene {
             return Ok(CommitReport::default());
         }
         // Every box first, from the geometries' bounds as they will be: the only failure happens before
-        // anything changes.
+        // anything changes. The transforms run in parallel; the live instances are then gathered in
+        // id order.
         let mut bounds: Vec<Aabb> = self.geometries.iter().map(Blas::bounds).collect();
         for (g, mesh, _) in &self.pending_updates {
             bounds[g.0 as usize] = mesh.bounds();
         }
-        let mut entries = Vec::with_capacity(self.live_instances);
+        let world = parallel::map(&self.instances, |instance| {
+            instance.as_ref().map_or(Aabb::EMPTY, |instance| {
+                let object = &bounds[instance.geometry.0 as usize];
+                instance.transform.transform_aabb(object)
+            })
+        });
+        let mut ids = Vec::with_capacity(self.live_instances);
         let mut boxes = Vec::with_capacity(self.live_instances);
-        for (id, instance) in self.instances.iter().enumerate() {
-            let Some(instance) = instance else { continue };
-            let world = instance
-                .transform
-                .transform_aabb(&bounds[instance.geometry.0 as usize]);
+        let mut centroids = Vec::with_capacity(self.live_instances);
+        for (id, world) in world.into_iter().enumerate() {
             if world.is_empty() {
                 continue;
             }
@@ -313,14 +317,9 @@ impl Scene {
                     max: world.max.to_array(),
                 });
             }
-            entries.push(TlasEntry {
-                object_from_world: *instance.transform.object_from_world(),
-                geometry: instance.geometry.0,
-                instance: id as u32,
-                user_id: instance.user_id,
-                mask: instance.mask,
-            });
+            ids.push(id as u32);
             boxes.push(world);
+            centroids.push(world.centroid());
         }
         let mut report = CommitReport {
             tlas_rebuilt: true,
@@ -332,7 +331,20 @@ impl Scene {
             };
             report.geometry_updates.push((g, t.update(mesh, policy)?));
         }
-        self.tlas = Tlas::build(&entries, &boxes, self.tlas_builder)?;
+        let instances = &self.instances;
+        self.tlas = Tlas::build(&boxes, &centroids, self.tlas_builder, |i| {
+            let id = ids[i as usize];
+            let instance = instances[id as usize]
+                .as_ref()
+                .expect("only live instances have boxes");
+            TlasEntry {
+                object_from_world: *instance.transform.object_from_world(),
+                geometry: instance.geometry.0,
+                instance: id,
+                user_id: instance.user_id,
+                mask: instance.mask,
+            }
+        })?;
         self.free_ids.append(&mut self.removed_ids);
         self.committed_instances = self.live_instances;
         self.dirty = false;
