@@ -23,6 +23,7 @@ mod float;
 pub mod geometry;
 pub mod layout;
 mod parallel;
+mod prefetch;
 pub mod query;
 pub mod scene;
 #[cfg(test)]

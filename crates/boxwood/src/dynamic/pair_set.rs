@@ -1,8 +1,8 @@
 //! Pair sets as sorted vectors of `u64` keys (`min << 32 | max` of the two proxy slots): merging and
 //! differencing are linear scans, and the order is the same for any thread count.
 
-use super::node::prefetch;
 use super::query::overlaps;
+use crate::prefetch::prefetch;
 use crate::Aabb;
 
 /// The key of the unordered pair `{a, b}`.

@@ -3,9 +3,10 @@
 
 use glam::Vec3;
 
-use super::node::{prefetch, NULL};
+use super::node::NULL;
 use super::proxy::ProxyId;
 use super::tree::DynamicTree;
+use crate::prefetch::prefetch;
 use crate::Aabb;
 
 /// What one query visited: a measure of tree quality independent of the machine.

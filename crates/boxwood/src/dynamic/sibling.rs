@@ -1,8 +1,9 @@
 //! Where a new leaf goes: the sibling that adds the least surface area, found by a greedy descent with
 //! branch-and-bound (the scheme of Box2D v3's `b2FindBestSibling`).
 
-use super::node::{cost, prefetch, NULL};
+use super::node::{cost, NULL};
 use super::tree::DynamicTree;
+use crate::prefetch::prefetch;
 use crate::Aabb;
 
 impl DynamicTree {

@@ -403,7 +403,7 @@ impl DynamicTree {
         while index != NULL {
             let n = self.nodes[index as usize];
             // The walk is a chain of dependent loads: start the next one early.
-            super::node::prefetch(&self.nodes, n.parent as usize);
+            crate::prefetch::prefetch(&self.nodes, n.parent as usize);
             let (c1, c2) = (
                 &self.nodes[n.child1 as usize],
                 &self.nodes[n.child2 as usize],

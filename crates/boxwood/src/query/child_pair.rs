@@ -6,6 +6,7 @@
 //! with two shuffles. Elsewhere the scalar [`Ray::slab`] does the same. Both give identical results:
 //! every step is an exact `min`/`max` of the same sums and products.
 
+use crate::prefetch::prefetch;
 use crate::{Node, Ray};
 
 /// A ray in the form the pair test reads.
@@ -45,19 +46,9 @@ impl<'a> PairRay<'a> {
 /// binary tree. A no-op for leaves and on other architectures.
 #[inline(always)]
 pub(crate) fn prefetch_children(nodes: &[Node], node: &Node) {
-    #[cfg(target_arch = "x86_64")]
     if !node.is_leaf() {
-        if let Some(child) = nodes.get(node.first as usize) {
-            // SAFETY: a prefetch never faults, and the pointer is to a live element anyway.
-            unsafe {
-                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                    (child as *const Node).cast::<i8>(),
-                )
-            };
-        }
+        prefetch(nodes, node.first as usize);
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (nodes, node);
 }
 
 /// The reference: [`Ray::slab`] on each box.

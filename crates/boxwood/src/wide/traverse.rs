@@ -5,6 +5,7 @@ use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
 use crate::geometry::{TriangleHit, WatertightRay};
+use crate::prefetch::prefetch;
 use crate::query::{Entry, InlineStack};
 use crate::Ray;
 
@@ -67,14 +68,18 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
     (S::le(t_near, t_far), t_near)
 }
 
-/// Visits the leaves the ray reaches, nearest first: `leaf(first_packet, packets)` returns whether to
-/// stop and the new distance limit. One and two hit children (the common cases) take no sort.
+/// Visits the leaves the ray reaches: `leaf(first_packet, packets)` returns whether to stop and the new
+/// distance limit (`leaves` are the packets, only asked for ahead of use). With `NEAREST_FIRST`, the hit children of a node are visited nearest first (one and
+/// two hit children, the common cases, take no sort) and entries beyond the limit are dropped; without
+/// it (any-hit queries, whose limit never shrinks), in lane order, with no distances kept: as Embree's
+/// occlusion traversal does, since any hit ends the search wherever it lies.
 ///
 /// # Safety
 /// The CPU must support `S`.
 #[inline(always)]
-unsafe fn traverse<S: Simd<W>, const W: usize>(
+unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
     nodes: &[WideNode<W>],
+    leaves: &[L],
     depth: u32,
     ray: &Ray,
     mut leaf: impl FnMut(u32, u32) -> (bool, f32),
@@ -91,16 +96,31 @@ unsafe fn traverse<S: Simd<W>, const W: usize>(
         let n = &nodes[node];
         let (mut mask, t_near) = test_node::<S, W>(n, &node_ray, t_max);
         let mut next = None;
-        if mask != 0 {
+        // Every hit child's memory is asked for as soon as it is known: a child pushed for later has
+        // arrived when it pops (about a third faster on dragon, whose tree is far bigger than the cache).
+        let child = |lane: u32, t_near: f32| {
+            let (node, count) = (n.child[lane as usize], n.count[lane as usize]);
+            if count == 0 {
+                prefetch(nodes, node as usize);
+            } else {
+                prefetch(leaves, node as usize);
+            }
+            Entry {
+                node,
+                count,
+                t_near,
+            }
+        };
+        if mask != 0 && !NEAREST_FIRST {
+            next = Some(child(mask.trailing_zeros(), f32::NEG_INFINITY));
+            mask &= mask - 1;
+            while mask != 0 {
+                stack.push_if(child(mask.trailing_zeros(), f32::NEG_INFINITY), true);
+                mask &= mask - 1;
+            }
+        } else if mask != 0 {
             let t = S::store(t_near);
-            let entry = |lane: u32| {
-                let lane = lane as usize;
-                Entry {
-                    node: n.child[lane],
-                    count: n.count[lane],
-                    t_near: t[lane],
-                }
-            };
+            let entry = |lane: u32| child(lane, t[lane as usize]);
             let first = entry(mask.trailing_zeros());
             mask &= mask - 1;
             if mask == 0 {
@@ -168,7 +188,7 @@ pub(crate) unsafe fn closest<
     let t_min = TS::splat(ray.t_min);
     let mut best: Option<(TriangleHit, u32)> = None;
     let mut t_max = ray.t_max;
-    traverse::<NS, W>(nodes, depth, ray, |first, count| {
+    traverse::<NS, _, W, true>(nodes, packets, depth, ray, |first, count| {
         for packet in &packets[first as usize..(first + count) as usize] {
             let hits = test_block::<TS, P, KZ>(packet, &block_ray, t_min, TS::splat(t_max));
             if hits.mask != 0 {
@@ -203,7 +223,7 @@ pub(crate) unsafe fn any<
     let block_ray = PacketRay::new::<TS, P>(wray);
     let (t_min, t_max) = (TS::splat(ray.t_min), TS::splat(ray.t_max));
     let mut found = false;
-    traverse::<NS, W>(nodes, depth, ray, |first, count| {
+    traverse::<NS, _, W, false>(nodes, packets, depth, ray, |first, count| {
         found = packets[first as usize..(first + count) as usize]
             .iter()
             .any(|packet| test_block::<TS, P, KZ>(packet, &block_ray, t_min, t_max).mask != 0);
