@@ -2,28 +2,33 @@
 //!
 //! 1. 63-bit Morton codes of the centroids ([`super::morton`]), sorted with their primitive indices
 //!    ([`super::radix_sort`], stable, so equal codes stay in index order).
-//! 2. Every internal node of the radix tree over the sorted keys is found on its own from the common
-//!    prefixes of its neighbours' keys (parallel over nodes). Equal codes are made distinct as Karras
-//!    suggests: the key is the code followed by the sorted position, so a run of equal codes splits in
-//!    the middle of its positions instead of degenerating into a chain.
-//! 3. A bottom-up pass gives every node its box, primitive count and SAH cost, and turns a node of at
-//!    most `max_leaf_size` primitives into a leaf when the SAH says that costs no more than its subtree
-//!    (so `max_leaf_size: 1` gives one primitive per leaf, Karras's plain tree). It recurses over
-//!    the radix tree and runs the two halves of large subtrees in parallel: the internal nodes below a
-//!    node lie in its own index range, so the halves write disjoint slices, with no atomic visit counters
-//!    (which a GPU version would use instead, for the same result).
-//! 4. A depth-first pass writes the canonical layout in parallel the same way: root at 0, children after
-//!    their parent as adjacent pairs, the left subtree before the right, leaves covering runs of the
-//!    sorted order (the node count of every subtree is known from step 3).
+//! 2. The radix tree over the sorted keys, Karras's: equal codes are made distinct as he suggests (the
+//!    key is the code followed by the sorted position), so a run of equal codes splits in the middle of
+//!    its positions instead of degenerating into a chain. Every node gets its box, primitive count and
+//!    SAH cost, and a node of at most `max_leaf_size` primitives becomes a leaf when the SAH says that
+//!    costs no more than its subtree (so `max_leaf_size: 1` gives one primitive per leaf, Karras's plain
+//!    tree). Leaves cover runs of the sorted order; the layout is the canonical one: root at 0, children
+//!    after their parent as adjacent pairs, the left subtree before the right.
+//!
+//! The LBVH itself does step 2 in one bottom-up sweep per range of the sorted order ([`sweep`], ranges
+//! in parallel). The two-pass form below serves the builders that make other trees over the same
+//! order (PLOC, HLBVH) and the tests: [`hierarchy`] finds every internal node on its own from the
+//! common prefixes of its neighbours' keys (parallel over nodes, as on a GPU), and [`layout`] gives
+//! every node its summary bottom-up, recursing over the tree with the two halves of large subtrees in
+//! parallel (the internal nodes below a node lie in its own index range, so the halves write disjoint
+//! slices, with no atomic visit counters, which a GPU version would use instead, for the same result),
+//! then writes the canonical layout the same way.
 //!
 //! Nothing depends on scheduling, so the tree is the same for any thread count. `bins` and `max_depth`
 //! are ignored: the depth is bounded by the key length (63 code bits plus 32 index bits).
+
+mod sweep;
 
 use bytemuck::Zeroable;
 use glam::Vec3;
 
 use super::morton;
-use super::radix_sort::{self, Keyed};
+use super::radix_sort;
 use super::BuildConfig;
 use crate::{parallel, Aabb, Bvh, Node};
 
@@ -37,28 +42,19 @@ pub(crate) struct Inner {
 }
 
 pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) -> Bvh {
-    let n = boxes.len();
-    if n == 0 {
+    if boxes.is_empty() {
         return Bvh::default();
     }
-    let (sorted, prim_indices) = morton_order(centroids);
-    let inner = hierarchy(&sorted);
-    // Boxes in sorted order: one random gather (in parallel), then the passes below read in sequence.
-    let sorted_boxes = gather_by(&prim_indices, |i| boxes[i as usize]);
-    let (nodes, depth) = layout(&inner, &sorted_boxes, config);
-    Bvh::from_parts_unchecked(nodes, prim_indices, depth)
+    let (codes, prim_indices) = morton_order(centroids);
+    sweep::build(&codes, prim_indices, boxes, config)
 }
 
 /// The 63-bit Morton codes of the centroids in increasing order, and the primitive of each (ties in
 /// index order).
 pub(super) fn morton_order(centroids: &[Vec3]) -> (Vec<u64>, Vec<u32>) {
-    let codes = morton::morton63(centroids, &morton::centroid_bounds(centroids));
-    let mut pairs = Keyed::from_codes(&codes);
-    drop(codes);
-    radix_sort::sort(&mut pairs);
-    let sorted = pairs.iter().map(|p| p.code).collect();
-    let prim_indices = pairs.iter().map(|p| p.index).collect();
-    (sorted, prim_indices)
+    let mut codes = morton::morton63(centroids, &morton::centroid_bounds(centroids));
+    let prim_indices = radix_sort::sort(&mut codes);
+    (codes, prim_indices)
 }
 
 /// `f(i)` for every `i` of `indices`, in order: a random gather, in parallel for long inputs.

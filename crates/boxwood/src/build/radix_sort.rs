@@ -1,37 +1,107 @@
-//! Radix sort of `(code, index)` pairs by code, stable.
+//! Stable radix sort of codes, giving the permutation that sorts them.
 //!
-//! One most-significant-digit pass on the highest 8 bits that vary splits the pairs into up to 256
-//! buckets; each bucket, small enough to stay in cache, is then sorted by least-significant-digit passes
-//! of 8 bits over the bits below (in parallel over buckets with the `parallel` feature). Every pass is a
-//! stable counting sort, and a digit that is the same for every key of a bucket is skipped. Stability
-//! matters: pairs with equal codes keep their input order, and the builders hand in indices in increasing
-//! order, so the result is the unique order of `(code, index)`.
+//! Most-significant digit first, 8 bits a pass, starting at the highest bit that varies. The first pass
+//! runs over the whole array in parallel chunks: each chunk orders its own codes by the top digit
+//! into its own part of a scratch array, so no two threads write the same slice. Each of the up to
+//! 256 buckets then gathers its pieces from every chunk (in chunk order, which keeps the input order
+//! of equal codes) into its final place and is sorted there by further MSD passes, small enough to stay
+//! in cache (in parallel over buckets with the `parallel` feature). A digit that is the same for every
+//! code of a bucket is skipped, a bucket of equal codes is done, and small buckets are finished by
+//! insertion sort. Every step is stable, and the codes come in index order, so the result is the
+//! unique order of `(code, index)` whatever the number of threads.
+//!
+//! Codes and indices are kept in two arrays (12 bytes a pair, not a padded 16-byte struct): the first
+//! pass is bound by memory traffic, and on this kind of machine by the first touch of fresh pages.
 
 const DIGIT_BITS: u32 = 8;
 const BUCKETS: usize = 1 << DIGIT_BITS;
 
-/// Below this many pairs the standard library's (stable) sort beats the histogram passes.
-const SMALL: usize = 256;
+/// Below this many codes insertion sort beats a histogram pass.
+const SMALL: usize = 32;
 
-/// A code and the primitive it belongs to.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, bytemuck::Zeroable)]
-pub(crate) struct Keyed {
-    pub code: u64,
-    pub index: u32,
+/// Codes per chunk of the first pass.
+const CHUNK: usize = 1 << 16;
+
+/// Sorts `codes` (the code of primitive `i` at `i`) in place, keeping the input order of equal codes,
+/// and returns the primitive of each sorted position.
+pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
+    let n = codes.len();
+    if n <= CHUNK {
+        let mut indices: Vec<u32> = (0..n as u32).collect();
+        let mut scratch = Scratch::default();
+        scratch.sort(codes, &mut indices);
+        return indices;
+    }
+    // The bits that differ from the first code anywhere: within each chunk, and between chunks.
+    let per_chunk = crate::parallel::map_chunks(codes, CHUNK, |c| {
+        (c[0], c.iter().fold(0, |a, &x| a | (x ^ c[0])))
+    });
+    let varying = per_chunk
+        .iter()
+        .fold(0, |a, &(first, v)| a | v | (first ^ codes[0]));
+    if varying == 0 {
+        return (0..n as u32).collect(); // all codes equal: already in order
+    }
+    let shift = top_digit(varying);
+    // First pass: every chunk ordered by the top digit within its own part of the scratch arrays.
+    let mut tmp_codes = bytemuck::zeroed_vec::<u64>(n);
+    let mut tmp_indices = bytemuck::zeroed_vec::<u32>(n);
+    let chunk_hists = chunk_pass(codes, &mut tmp_codes, &mut tmp_indices, shift);
+    let mut indices = bytemuck::zeroed_vec::<u32>(n);
+    // Where each chunk's piece of each bucket starts in the scratch arrays.
+    let mut pieces: Vec<[u32; BUCKETS]> = Vec::with_capacity(chunk_hists.len());
+    let mut totals = [0usize; BUCKETS];
+    for (c, hist) in chunk_hists.iter().enumerate() {
+        let mut start = [0u32; BUCKETS];
+        let mut at = (c * CHUNK) as u32;
+        for b in 0..BUCKETS {
+            start[b] = at;
+            at += hist[b];
+            totals[b] += hist[b] as usize;
+        }
+        pieces.push(start);
+    }
+    // Each bucket's final slices of `codes` and `indices`.
+    let mut buckets = Vec::with_capacity(BUCKETS);
+    let (mut rest_codes, mut rest_indices) = (&mut codes[..], &mut indices[..]);
+    for (b, &total) in totals.iter().enumerate() {
+        let (bc, tc) = std::mem::take(&mut rest_codes).split_at_mut(total);
+        let (bi, ti) = std::mem::take(&mut rest_indices).split_at_mut(total);
+        if total > 0 {
+            buckets.push((b, bc, bi));
+        }
+        rest_codes = tc;
+        rest_indices = ti;
+    }
+    let (tmp_codes, tmp_indices) = (&tmp_codes, &tmp_indices);
+    let finish = |scratch: &mut Scratch, (b, bc, bi): (usize, &mut [u64], &mut [u32])| {
+        let mut at = 0;
+        for (hist, start) in chunk_hists.iter().zip(&pieces) {
+            let (s, len) = (start[b] as usize, hist[b] as usize);
+            bc[at..at + len].copy_from_slice(&tmp_codes[s..s + len]);
+            bi[at..at + len].copy_from_slice(&tmp_indices[s..s + len]);
+            at += len;
+        }
+        scratch.sort(bc, bi);
+    };
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        buckets
+            .into_par_iter()
+            .for_each_init(Scratch::default, finish);
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        let mut scratch = Scratch::default();
+        buckets.into_iter().for_each(|b| finish(&mut scratch, b));
+    }
+    indices
 }
 
-impl Keyed {
-    /// One pair per code, indexed in order.
-    pub fn from_codes(codes: &[u64]) -> Vec<Keyed> {
-        codes
-            .iter()
-            .enumerate()
-            .map(|(i, &code)| Keyed {
-                code,
-                index: i as u32,
-            })
-            .collect()
-    }
+/// The shift of the 8-bit digit that ends at the highest bit set in `varying`.
+fn top_digit(varying: u64) -> u32 {
+    (64 - varying.leading_zeros()).saturating_sub(DIGIT_BITS)
 }
 
 #[inline(always)]
@@ -39,95 +109,146 @@ fn digit(code: u64, shift: u32) -> usize {
     ((code >> shift) as usize) & (BUCKETS - 1)
 }
 
-/// Stable counting sort of `src` into `dst` by the digit at `shift`, given that digit's histogram.
-fn scatter(src: &[Keyed], dst: &mut [Keyed], shift: u32, hist: &[usize; BUCKETS]) {
-    let mut offsets = [0usize; BUCKETS];
+/// Orders every chunk of `codes` by the digit at `shift` into the same chunk of the scratch arrays
+/// (indices global), stably, and returns each chunk's histogram.
+fn chunk_pass(
+    codes: &[u64],
+    tmp_codes: &mut [u64],
+    tmp_indices: &mut [u32],
+    shift: u32,
+) -> Vec<[u32; BUCKETS]> {
+    let one = |c: usize, src: &[u64], dst: &mut [u64], dst_indices: &mut [u32]| {
+        let mut hist = [0u32; BUCKETS];
+        for &x in src {
+            hist[digit(x, shift)] += 1;
+        }
+        let mut offsets = exclusive_sums(&hist);
+        let base = (c * CHUNK) as u32;
+        for (k, &x) in src.iter().enumerate() {
+            let o = &mut offsets[digit(x, shift)];
+            dst[*o as usize] = x;
+            dst_indices[*o as usize] = base + k as u32;
+            *o += 1;
+        }
+        hist
+    };
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        codes
+            .par_chunks(CHUNK)
+            .zip(tmp_codes.par_chunks_mut(CHUNK))
+            .zip(tmp_indices.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((src, dst), di))| one(c, src, dst, di))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        codes
+            .chunks(CHUNK)
+            .zip(tmp_codes.chunks_mut(CHUNK))
+            .zip(tmp_indices.chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((src, dst), di))| one(c, src, dst, di))
+            .collect()
+    }
+}
+
+fn exclusive_sums(hist: &[u32; BUCKETS]) -> [u32; BUCKETS] {
+    let mut offsets = [0u32; BUCKETS];
     let mut sum = 0;
     for (o, &c) in offsets.iter_mut().zip(hist) {
         *o = sum;
         sum += c;
     }
-    for p in src {
-        let b = digit(p.code, shift);
-        dst[offsets[b]] = *p;
-        offsets[b] += 1;
+    offsets
+}
+
+/// One thread's scratch arrays for sorting buckets, reused from bucket to bucket.
+#[derive(Default)]
+struct Scratch {
+    codes: Vec<u64>,
+    indices: Vec<u32>,
+}
+
+impl Scratch {
+    /// Sorts the pairs `(codes[k], indices[k])` by code, stably.
+    fn sort(&mut self, codes: &mut [u64], indices: &mut [u32]) {
+        if codes.len() <= SMALL {
+            insertion_sort(codes, indices);
+            return;
+        }
+        self.codes.resize(codes.len(), 0);
+        self.indices.resize(codes.len(), 0);
+        msd(
+            codes,
+            indices,
+            &mut self.codes[..codes.len()],
+            &mut self.indices[..codes.len()],
+        );
     }
 }
 
-/// Sorts `pairs` by code, keeping the input order of equal codes.
-pub(crate) fn sort(pairs: &mut Vec<Keyed>) {
-    let n = pairs.len();
+/// Stable MSD radix sort of the pairs in `codes, indices` (result in place), `scratch_*` of the same length.
+fn msd(
+    codes: &mut [u64],
+    indices: &mut [u32],
+    scratch_codes: &mut [u64],
+    scratch_indices: &mut [u32],
+) {
+    let n = codes.len();
     if n <= SMALL {
-        pairs.sort_by_key(|p| p.code);
+        insertion_sort(codes, indices);
         return;
     }
-    let first = pairs[0].code;
-    let varying = pairs.iter().fold(0, |a, p| a | (p.code ^ first));
+    let first = codes[0];
+    let varying = codes.iter().fold(0, |a, &x| a | (x ^ first));
     if varying == 0 {
-        return; // all codes equal: already in order
+        return; // equal codes stay in input order
     }
-    // The top digit: the 8 bits ending at the highest bit that varies.
-    let shift = (64 - varying.leading_zeros()).saturating_sub(DIGIT_BITS);
-    let mut hist = [0usize; BUCKETS];
-    for p in pairs.iter() {
-        hist[digit(p.code, shift)] += 1;
+    let shift = top_digit(varying);
+    let mut hist = [0u32; BUCKETS];
+    for &x in codes.iter() {
+        hist[digit(x, shift)] += 1;
     }
-    // Zeroed pages are mapped on first write, not filled and then written again.
-    let mut sorted = bytemuck::zeroed_vec::<Keyed>(n);
-    scatter(pairs, &mut sorted, shift, &hist);
-    // Split both buffers into matching bucket slices; the input buffer becomes scratch space.
-    let mut buckets = Vec::with_capacity(BUCKETS);
-    let (mut rest, mut rest_scratch) = (sorted.as_mut_slice(), pairs.as_mut_slice());
-    for &count in hist.iter().filter(|&&c| c > 0) {
-        let (bucket, tail) = rest.split_at_mut(count);
-        let (scratch, scratch_tail) = rest_scratch.split_at_mut(count);
-        buckets.push((bucket, scratch));
-        rest = tail;
-        rest_scratch = scratch_tail;
+    let mut offsets = exclusive_sums(&hist);
+    for (&x, &i) in codes.iter().zip(indices.iter()) {
+        let o = &mut offsets[digit(x, shift)];
+        scratch_codes[*o as usize] = x;
+        scratch_indices[*o as usize] = i;
+        *o += 1;
     }
-    let low = |(bucket, scratch): (&mut [Keyed], &mut [Keyed])| sort_low(bucket, scratch, shift);
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        buckets.into_par_iter().for_each(low);
+    // Each digit's run, sorted in the scratch arrays (the input arrays serve as its scratch), then copied back.
+    let mut start = 0;
+    for &count in &hist {
+        let end = start + count as usize;
+        if count > 1 {
+            msd(
+                &mut scratch_codes[start..end],
+                &mut scratch_indices[start..end],
+                &mut codes[start..end],
+                &mut indices[start..end],
+            );
+        }
+        start = end;
     }
-    #[cfg(not(feature = "parallel"))]
-    {
-        buckets.into_iter().for_each(low);
-    }
-    *pairs = sorted;
+    codes.copy_from_slice(scratch_codes);
+    indices.copy_from_slice(scratch_indices);
 }
 
-/// LSD passes over the bits below `bits` of one bucket, ending with the result in `bucket`.
-fn sort_low(bucket: &mut [Keyed], scratch: &mut [Keyed], bits: u32) {
-    let n = bucket.len();
-    if n <= SMALL {
-        bucket.sort_by_key(|p| p.code);
-        return;
-    }
-    let passes = bits.div_ceil(DIGIT_BITS) as usize;
-    let mut hist = vec![[0usize; BUCKETS]; passes];
-    for p in bucket.iter() {
-        for (d, h) in hist.iter_mut().enumerate() {
-            h[digit(p.code, d as u32 * DIGIT_BITS)] += 1;
+/// Stable insertion sort of the pairs by code.
+fn insertion_sort(codes: &mut [u64], indices: &mut [u32]) {
+    for k in 1..codes.len() {
+        let (c, i) = (codes[k], indices[k]);
+        let mut j = k;
+        while j > 0 && codes[j - 1] > c {
+            codes[j] = codes[j - 1];
+            indices[j] = indices[j - 1];
+            j -= 1;
         }
-    }
-    // A digit above `bits` within the last pass is constant in the bucket, so it does not disturb the order.
-    let mut in_scratch = false;
-    for (d, h) in hist.iter().enumerate() {
-        if h.contains(&n) {
-            continue; // a constant digit would copy the keys unchanged
-        }
-        let shift = d as u32 * DIGIT_BITS;
-        if in_scratch {
-            scatter(scratch, bucket, shift, h);
-        } else {
-            scatter(bucket, scratch, shift, h);
-        }
-        in_scratch = !in_scratch;
-    }
-    if in_scratch {
-        bucket.copy_from_slice(scratch);
+        codes[j] = c;
+        indices[j] = i;
     }
 }
 
@@ -136,17 +257,24 @@ mod tests {
     use super::*;
 
     fn check(codes: Vec<u64>) {
-        let mut pairs = Keyed::from_codes(&codes);
-        let mut expected = pairs.clone();
+        let mut expected: Vec<(u64, u32)> = codes
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (c, i as u32))
+            .collect();
         expected.sort_unstable(); // by (code, index): what stability must give
-        sort(&mut pairs);
-        assert_eq!(pairs, expected);
+        let mut sorted = codes;
+        let indices = sort(&mut sorted);
+        let got: Vec<(u64, u32)> = sorted.into_iter().zip(indices).collect();
+        assert_eq!(got, expected);
     }
 
     #[test]
     fn matches_sort_unstable() {
         let mut s = crate::test_rng::TestRng(7);
-        for n in [0usize, 1, 2, 255, 256, 257, 1000, 100_000] {
+        for n in [
+            0usize, 1, 2, 31, 32, 33, 255, 256, 257, 1000, 65_536, 65_537, 300_000,
+        ] {
             check((0..n).map(|_| s.next_u64() >> 1).collect());
             // Many duplicates and few distinct digits.
             check((0..n).map(|_| s.next_u64() % 7).collect());
@@ -154,6 +282,18 @@ mod tests {
             check(vec![42; n]);
             check((0..n as u64).rev().collect());
             check((0..n).map(|_| s.next_u64()).collect()); // top bit too
+                                                           // One huge bucket and a few stragglers: skewed input.
+            check(
+                (0..n)
+                    .map(|i| {
+                        if i % 1000 == 0 {
+                            u64::MAX - i as u64
+                        } else {
+                            s.next_u64() % 300
+                        }
+                    })
+                    .collect(),
+            );
         }
     }
 }

@@ -32,9 +32,14 @@ struct CacheLine([Node; 2]);
 
 /// Copies nodes into cache-line storage, one padding node first.
 fn to_lines(nodes: &[Node]) -> Vec<CacheLine> {
-    let mut lines = vec![CacheLine([bytemuck::Zeroable::zeroed(); 2]); nodes.len().div_ceil(2) + 1];
+    let mut lines = zeroed_lines(nodes.len());
     bytemuck::cast_slice_mut::<CacheLine, Node>(&mut lines)[1..=nodes.len()].copy_from_slice(nodes);
     lines
+}
+
+/// Storage for `node_count` nodes, zeroed (pages the kernel maps on first write, not filled first).
+fn zeroed_lines(node_count: usize) -> Vec<CacheLine> {
+    bytemuck::zeroed_vec(node_count.div_ceil(2) + 1)
 }
 
 impl Bvh {
@@ -58,6 +63,23 @@ impl Bvh {
             prim_indices,
             depth,
         }
+    }
+
+    /// Used by builders that write their nodes in place: `write` fills all `node_count` nodes and
+    /// returns the depth. Saves the copy (and the fresh pages) of assembling from a node array.
+    pub(crate) fn from_node_writer(
+        node_count: usize,
+        prim_indices: Vec<u32>,
+        write: impl FnOnce(&mut [Node]) -> u32,
+    ) -> Self {
+        let mut bvh = Self {
+            lines: zeroed_lines(node_count),
+            node_count,
+            prim_indices,
+            depth: 0,
+        };
+        bvh.depth = write(bvh.nodes_mut());
+        bvh
     }
 
     #[inline(always)]

@@ -1,0 +1,354 @@
+//! The LBVH's tree from its sorted codes in one bottom-up sweep per range, then laid out in place.
+//!
+//! The radix tree over distinct keys is the Cartesian tree of the prefix lengths between neighbouring
+//! keys: a range of keys splits where its neighbours share the shortest prefix, and that position is
+//! unique within the range. So a left-to-right sweep with a stack builds it bottom-up: each new
+//! primitive is pushed, and while the node below it on the stack shares a longer prefix with it than it
+//! shares with its right neighbour, the two merge into their parent. A node is thus finished the
+//! moment its parent is known, and its box, count, SAH cost and leaf decision (the same rule, in the same
+//! `f64` arithmetic, as [`super::layout`]) come out of the sweep at once: no node array, no per-node
+//! range search, no second pass over the boxes, which are read once each, in sorted order.
+//!
+//! Children are written as adjacent records only once their parent is known to stay interior, so the
+//! subtrees the SAH turns into leaves never reach memory. Ranges above [`SWEEP_MAX`] primitives are split
+//! at their root (found by binary search on the prefixes, as Karras finds a node's split) and their
+//! halves swept in parallel, each into its own part of the record array. A last pass copies the records
+//! into the canonical layout, in parallel over large subtrees, straight into the tree's own storage.
+//!
+//! The tree is the one [`super::hierarchy`] and [`super::layout`] give (the tests compare them), and it
+//! depends on nothing but the sorted codes: not on the ranges, nor on the threads.
+
+use super::{delta, half_area};
+use crate::build::BuildConfig;
+use crate::{parallel, Aabb, Bvh, Node};
+
+/// Ranges of at most this many primitives are swept by one thread.
+const SWEEP_MAX: usize = 1 << 15;
+// Split ranges are never leaves: leaves hold at most 255 primitives.
+const _: () = assert!(SWEEP_MAX > 255);
+
+/// [`Open::children`] of a leaf.
+const NO_CHILDREN: u32 = u32::MAX;
+
+/// A node of the sweep: finished itself, waiting for its parent.
+#[derive(Clone, Copy)]
+struct Open {
+    bounds: Aabb,
+    first: u32,
+    count: u32,
+    /// SAH cost of the subtree, unnormalised. Needed only while `count <= max_leaf_size`, when an
+    /// ancestor may still turn the subtree into a leaf.
+    cost: f64,
+    /// Nodes below it in the final tree.
+    descendants: u32,
+    /// Edges down to its deepest leaf.
+    height: u32,
+    /// Where its children were written, right then left, in its range's records; [`NO_CHILDREN`] for
+    /// a leaf.
+    children: u32,
+    /// Prefix length of its first key and the previous one; -1 at the start of the range.
+    left_delta: i32,
+}
+
+impl Open {
+    /// The node, its descendants written at `block_base` onwards; as a record (`block_base` 0) its
+    /// children stay a position in the records.
+    fn node(&self, block_base: u32) -> Node {
+        if self.children == NO_CHILDREN {
+            Node::leaf(&self.bounds, self.first, self.count)
+        } else {
+            // The children were written last of all the subtree's records, so they come first in its block.
+            let first = block_base + self.descendants - 2 - self.children;
+            Node::interior(&self.bounds, first)
+        }
+    }
+
+    fn record(&self) -> Node {
+        if self.children == NO_CHILDREN {
+            Node::leaf(&self.bounds, self.first, self.count)
+        } else {
+            Node::interior(&self.bounds, self.children)
+        }
+    }
+}
+
+/// A node above the swept ranges, or a swept range's root.
+enum Sub<'a> {
+    /// The root of a swept range and the range's records.
+    Swept(Open, &'a [Node]),
+    Split {
+        bounds: Aabb,
+        descendants: u32,
+        height: u32,
+        halves: Box<[Sub<'a>; 2]>,
+    },
+}
+
+impl Sub<'_> {
+    fn bounds(&self) -> Aabb {
+        match self {
+            Sub::Swept(open, _) => open.bounds,
+            Sub::Split { bounds, .. } => *bounds,
+        }
+    }
+
+    fn descendants(&self) -> u32 {
+        match self {
+            Sub::Swept(open, _) => open.descendants,
+            Sub::Split { descendants, .. } => *descendants,
+        }
+    }
+
+    fn height(&self) -> u32 {
+        match self {
+            Sub::Swept(open, _) => open.height,
+            Sub::Split { height, .. } => *height,
+        }
+    }
+
+    /// The node, its descendants written at global slot `block_base` onwards.
+    fn node(&self, block_base: u32) -> Node {
+        match self {
+            Sub::Swept(open, _) => open.node(block_base),
+            Sub::Split { bounds, .. } => Node::interior(bounds, block_base),
+        }
+    }
+
+    /// Writes the node's descendants depth-first into `block` (global slot `block_base` onwards): the
+    /// children pair, then the left subtree, then the right.
+    fn place(&self, block: &mut [Node], block_base: u32) {
+        match self {
+            Sub::Swept(_, records) => {
+                // Records come in the reverse of the depth-first order (see `Sweep::sweep`).
+                let len = records.len() as u32;
+                for (slot, record) in block.iter_mut().zip(records.iter().rev()) {
+                    *slot = *record;
+                    if !record.is_leaf() {
+                        slot.first = block_base + len - 2 - record.first;
+                    }
+                }
+            }
+            Sub::Split { halves, .. } => {
+                let [l, r] = &**halves;
+                let (pair, below) = block.split_at_mut(2);
+                let left_descendants = l.descendants();
+                let (left_block, right_block) = below.split_at_mut(left_descendants as usize);
+                let left_base = block_base + 2;
+                let right_base = left_base + left_descendants;
+                pair[0] = l.node(left_base);
+                pair[1] = r.node(right_base);
+                parallel::join(
+                    || l.place(left_block, left_base),
+                    || r.place(right_block, right_base),
+                );
+            }
+        }
+    }
+}
+
+struct Sweep<'a> {
+    codes: &'a [u64],
+    prim_indices: &'a [u32],
+    boxes: &'a [Aabb],
+    max_leaf_size: u32,
+    traversal: f64,
+    intersection: f64,
+}
+
+/// The LBVH over `codes` (sorted, `prim_indices[k]` the primitive of position `k`, at least one) and
+/// the primitives' `boxes`.
+pub(super) fn build(
+    codes: &[u64],
+    prim_indices: Vec<u32>,
+    boxes: &[Aabb],
+    config: &BuildConfig,
+) -> Bvh {
+    let n = codes.len();
+    let sweep = Sweep {
+        codes,
+        prim_indices: &prim_indices,
+        boxes,
+        max_leaf_size: config.max_leaf_size,
+        traversal: config.sah.traversal as f64,
+        intersection: config.sah.intersection as f64,
+    };
+    // A range of m primitives writes fewer than 2m records, so ranges own disjoint parts; zeroed pages
+    // are mapped on first write, and the parts the SAH leaves unused are never touched.
+    let mut records = bytemuck::zeroed_vec::<Node>(2 * n - 1);
+    let root = sweep.range(0, n - 1, &mut records);
+    let depth = root.height();
+    Bvh::from_node_writer(1 + root.descendants() as usize, prim_indices, |nodes| {
+        let (root_slot, block) = nodes.split_at_mut(1);
+        root_slot[0] = root.node(1);
+        root.place(block, 1);
+        depth
+    })
+}
+
+impl Sweep<'_> {
+    /// The subtree over sorted positions `lo ..= hi`, its records written into `records` (at least
+    /// `2 (hi - lo) + 1` of them).
+    fn range<'r>(&self, lo: usize, hi: usize, records: &'r mut [Node]) -> Sub<'r> {
+        if hi - lo < SWEEP_MAX {
+            let (root, written) = self.sweep(lo, hi, records);
+            return Sub::Swept(root, &records[..written]);
+        }
+        let g = split(self.codes, lo, hi);
+        let (left_records, right_records) = records.split_at_mut(2 * (g + 1 - lo));
+        let (left, right) = parallel::join(
+            || self.range(lo, g, left_records),
+            || self.range(g + 1, hi, right_records),
+        );
+        Sub::Split {
+            bounds: left.bounds().union(&right.bounds()),
+            descendants: 2 + left.descendants() + right.descendants(),
+            height: 1 + left.height().max(right.height()),
+            halves: Box::new([left, right]),
+        }
+    }
+
+    /// The subtree over `lo ..= hi` by one sweep from right to left, and how many records it wrote.
+    ///
+    /// A node's children are written when it is known to stay interior, right child then left, after
+    /// all their descendants, the right subtree's before the left's. Read backwards, the records are
+    /// therefore in the depth-first order of the layout: the children pair, the left subtree, the
+    /// right subtree. Interior records keep the position of their children's pair in the records.
+    fn sweep(&self, lo: usize, hi: usize, records: &mut [Node]) -> (Open, usize) {
+        // Prefix lengths rise strictly up the stack, and there are at most 96 of them (code and position bits).
+        let mut stack: Vec<Open> = Vec::with_capacity(100);
+        let mut written = 0;
+        for i in (lo..=hi).rev() {
+            let bounds = self.boxes[self.prim_indices[i] as usize];
+            let mut left = Open {
+                bounds,
+                first: i as u32,
+                count: 1,
+                cost: self.intersection * half_area(&bounds),
+                descendants: 0,
+                height: 0,
+                children: NO_CHILDREN,
+                left_delta: if i > lo {
+                    delta(self.codes, i, i as i64 - 1)
+                } else {
+                    -1
+                },
+            };
+            while let Some(right) = stack.pop_if(|r| r.left_delta > left.left_delta) {
+                left = self.merge(left, right, records, &mut written);
+            }
+            stack.push(left);
+        }
+        debug_assert_eq!(stack.len(), 1);
+        (stack[0], written)
+    }
+
+    /// The parent of neighbours `left` and `right`: a leaf if the SAH says so, else interior with both
+    /// written as records.
+    fn merge(&self, left: Open, right: Open, records: &mut [Node], written: &mut usize) -> Open {
+        let bounds = left.bounds.union(&right.bounds);
+        let count = left.count + right.count;
+        let mut cost = f64::NAN; // no ancestor of a node this large can become a leaf
+        if count <= self.max_leaf_size {
+            let area = half_area(&bounds);
+            let split_cost = self.traversal * area + left.cost + right.cost;
+            let leaf_cost = self.intersection * count as f64 * area;
+            if leaf_cost <= split_cost {
+                // The records of both subtrees are the last ones written: take them back.
+                *written -= (left.descendants + right.descendants) as usize;
+                return Open {
+                    bounds,
+                    first: left.first,
+                    count,
+                    cost: leaf_cost,
+                    descendants: 0,
+                    height: 0,
+                    children: NO_CHILDREN,
+                    left_delta: left.left_delta,
+                };
+            }
+            cost = split_cost;
+        }
+        records[*written] = right.record();
+        records[*written + 1] = left.record();
+        let children = *written as u32;
+        *written += 2;
+        Open {
+            bounds,
+            first: left.first,
+            count,
+            cost,
+            descendants: 2 + left.descendants + right.descendants,
+            height: 1 + left.height.max(right.height),
+            children,
+            left_delta: left.left_delta,
+        }
+    }
+}
+
+/// The split of the radix tree's node over `lo ..= hi` (`lo < hi`): the last position whose key shares
+/// more than the whole range's common prefix with the key at `lo`.
+fn split(codes: &[u64], lo: usize, hi: usize) -> usize {
+    let common = delta(codes, lo, hi as i64);
+    // delta(lo, ·) does not increase along the range: binary search for its last value above `common`.
+    let (mut yes, mut no) = (lo, hi);
+    while no - yes > 1 {
+        let mid = yes + (no - yes) / 2;
+        if delta(codes, lo, mid as i64) > common {
+            yes = mid;
+        } else {
+            no = mid;
+        }
+    }
+    yes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{gather_by, hierarchy, layout};
+    use super::*;
+    use crate::test_rng::TestRng;
+
+    /// The radix tree of [`hierarchy`] laid out by [`layout`]: the two-pass construction.
+    fn two_pass(codes: &[u64], boxes: &[Aabb], order: &[u32], config: &BuildConfig) -> Bvh {
+        let sorted_boxes = gather_by(order, |i| boxes[i as usize]);
+        let (nodes, depth) = layout(&hierarchy(codes), &sorted_boxes, config);
+        Bvh::from_parts_unchecked(nodes, order.to_vec(), depth)
+    }
+
+    #[test]
+    fn sweep_equals_the_two_pass_construction() {
+        let mut rng = TestRng(11);
+        for n in [1usize, 2, 3, 9, 100, 5000, 70_000, 140_000] {
+            for modulus in [u64::MAX >> 1, 1 << 20, 13, 1] {
+                let mut codes: Vec<u64> = (0..n).map(|_| (rng.next_u64() >> 1) % modulus).collect();
+                codes.sort_unstable();
+                // Boxes of varied sizes, so the SAH collapses some subtrees and keeps others.
+                let boxes: Vec<Aabb> = (0..n)
+                    .map(|_| {
+                        let c = rng.vec3() * 100.0;
+                        Aabb::new(c, c + (rng.vec3().abs() * 3.0).powf(4.0))
+                    })
+                    .collect();
+                let order: Vec<u32> = (0..n as u32).rev().collect();
+                for (max_leaf_size, traversal) in
+                    [(1, 1.0), (4, 1.0), (8, 1.0), (8, 0.3), (8, 3.0), (255, 1.0)]
+                {
+                    let config = BuildConfig {
+                        max_leaf_size,
+                        sah: crate::bvh::SahCost {
+                            traversal,
+                            intersection: 1.0,
+                        },
+                        ..BuildConfig::new(crate::BuilderKind::Lbvh)
+                    };
+                    let swept = build(&codes, order.clone(), &boxes, &config);
+                    assert!(
+                        swept == two_pass(&codes, &boxes, &order, &config),
+                        "n {n} modulus {modulus} {config:?}"
+                    );
+                    swept.validate_with_boxes(&boxes).unwrap();
+                }
+            }
+        }
+    }
+}
