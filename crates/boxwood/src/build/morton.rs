@@ -82,11 +82,16 @@ impl Quantizer {
 
 /// Bounds of the centroids (empty for no centroids).
 pub fn centroid_bounds(centroids: &[Vec3]) -> Aabb {
-    let mut b = Aabb::EMPTY;
-    for &c in centroids {
-        b.grow(c);
-    }
-    b
+    // In parallel chunks: min and max are exact, so the order of the unions does not matter.
+    crate::parallel::map_chunks(centroids, 1 << 15, |chunk| {
+        let mut b = Aabb::EMPTY;
+        for &c in chunk {
+            b.grow(c);
+        }
+        b
+    })
+    .iter()
+    .fold(Aabb::EMPTY, |a, b| a.union(b))
 }
 
 /// 30-bit codes (10 bits per axis) of `centroids` within `bounds` (finite; points outside are clamped

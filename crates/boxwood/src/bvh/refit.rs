@@ -31,7 +31,7 @@ impl Bvh {
                 self.primitive_count()
             )));
         }
-        if let Some(primitive) = boxes.iter().position(|b| b.is_empty() || !b.is_finite()) {
+        if let Some(primitive) = first_invalid(boxes) {
             return Err(Error::InvalidPrimitiveBox {
                 primitive,
                 min: boxes[primitive].min.to_array(),
@@ -88,6 +88,21 @@ impl Bvh {
         self.prim_indices = prims;
         Ok(())
     }
+}
+
+/// The first box that is empty, NaN or infinite (searched in parallel: this runs every frame).
+fn first_invalid(boxes: &[Aabb]) -> Option<usize> {
+    let invalid = |b: &Aabb| b.is_empty() || !b.is_finite();
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        boxes
+            .par_iter()
+            .with_min_len(1 << 12)
+            .position_first(invalid)
+    }
+    #[cfg(not(feature = "parallel"))]
+    boxes.iter().position(invalid)
 }
 
 fn set_bounds(node: &mut Node, b: &Aabb) {

@@ -1,6 +1,6 @@
 //! Size and quality figures of a [`Bvh`].
 
-use super::Bvh;
+use super::{Bvh, Node};
 
 /// The constants of the surface area heuristic.
 ///
@@ -77,18 +77,21 @@ impl Bvh {
             return 0.0;
         };
         let root_area = root.bounds().half_area() as f64;
-        let total: f64 = self
-            .nodes()
-            .iter()
-            .map(|n| {
-                let area = n.bounds().half_area() as f64;
-                if n.is_leaf() {
-                    area * n.count as f64 * cost.intersection as f64
-                } else {
-                    area * cost.traversal as f64
-                }
-            })
-            .sum();
+        let node_cost = |n: &Node| {
+            let area = n.bounds().half_area() as f64;
+            if n.is_leaf() {
+                area * n.count as f64 * cost.intersection as f64
+            } else {
+                area * cost.traversal as f64
+            }
+        };
+        // In parallel over fixed chunks (summed in order, so the same for any thread count): a
+        // deforming mesh measures its tree every frame.
+        let total: f64 = crate::parallel::map_chunks(self.nodes(), 1 << 14, |chunk| {
+            chunk.iter().map(node_cost).sum::<f64>()
+        })
+        .into_iter()
+        .sum();
         // A tree whose root box has no area (all primitives on one point or line) has no SAH cost.
         if root_area > 0.0 {
             total / root_area

@@ -85,9 +85,10 @@ impl TriangleMesh {
 
     /// One box per triangle, the input of every builder.
     pub fn triangle_bounds(&self) -> Vec<Aabb> {
-        (0..self.triangle_count())
-            .map(|i| Aabb::from_points(self.triangle(i)))
-            .collect()
+        // In parallel: a refit computes these every frame.
+        crate::parallel::map(&self.indices, |t| {
+            Aabb::from_points(t.map(|k| self.positions[k as usize]))
+        })
     }
 
     /// Takes the mesh apart into positions and indices.

@@ -90,7 +90,7 @@ impl DeformingMeshBvh {
     pub fn new(mesh: &TriangleMesh, config: &BuildConfig) -> Result<Self, Error> {
         let bvh = MeshBvh::new(mesh, config)?;
         Ok(Self {
-            built_cost: relative_cost(&bvh, mesh),
+            built_cost: relative_cost(&bvh, &mesh.triangle_bounds()),
             bvh,
             config: *config,
             degradation: 1.0,
@@ -146,14 +146,16 @@ impl DeformingMeshBvh {
     /// Rebuilds over `mesh` now (any triangle count).
     pub fn rebuild(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
         self.bvh = MeshBvh::new(mesh, &self.config)?;
-        self.built_cost = relative_cost(&self.bvh, mesh);
+        self.built_cost = relative_cost(&self.bvh, &mesh.triangle_bounds());
         self.degradation = 1.0;
         Ok(())
     }
 
     fn refit(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
-        self.bvh.refit(mesh)?;
-        self.degradation = degradation(self.built_cost, relative_cost(&self.bvh, mesh));
+        // The triangles' boxes once, for the refit and for the measure.
+        let boxes = mesh.triangle_bounds();
+        self.bvh.refit_with_boxes(mesh, &boxes)?;
+        self.degradation = degradation(self.built_cost, relative_cost(&self.bvh, &boxes));
         Ok(())
     }
 
@@ -182,16 +184,19 @@ impl DeformingMeshBvh {
 
 /// The tree's SAH cost over the sum of its triangles' box areas (unnormalised SAH, both in half areas):
 /// how much more the tree costs than testing each triangle exactly when a ray enters its own box.
-/// One pass over the triangles, a few percent of a refit.
-fn relative_cost(bvh: &MeshBvh, mesh: &TriangleMesh) -> f64 {
+/// `boxes` are the triangles' boxes. Summed in fixed chunks, so the result does not depend on the
+/// number of threads.
+fn relative_cost(bvh: &MeshBvh, boxes: &[Aabb]) -> f64 {
     let tree = bvh.bvh();
     let Some(root) = tree.nodes().first() else {
         return 0.0;
     };
     let tree_cost = tree.sah_cost(&SahCost::default()) * root.bounds().half_area() as f64;
-    let primitive_area: f64 = (0..mesh.triangle_count())
-        .map(|i| Aabb::from_points(mesh.triangle(i)).half_area() as f64)
-        .sum();
+    let primitive_area: f64 = crate::parallel::map_chunks(boxes, 1 << 14, |chunk| {
+        chunk.iter().map(|b| b.half_area() as f64).sum::<f64>()
+    })
+    .into_iter()
+    .sum();
     if primitive_area > 0.0 {
         tree_cost / primitive_area
     } else {

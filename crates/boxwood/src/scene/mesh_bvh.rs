@@ -7,7 +7,7 @@ use crate::geometry::{intersect_triangle_along, is_degenerate, TriangleHit, Wate
 use crate::layout::Soa2;
 use crate::query::Traverse;
 use crate::wide::{Bvh4, Bvh8, SimdPath};
-use crate::{BuildConfig, Bvh, Error, Ray, TriangleMesh};
+use crate::{Aabb, BuildConfig, Bvh, Error, Ray, TriangleMesh};
 
 /// A ray hit on a triangle mesh: distance, barycentrics (`(1 - u - v) * v0 + u * v1 + v * v2`) and the
 /// triangle's index in the mesh.
@@ -191,13 +191,23 @@ impl MeshBvh {
     /// assert!((hit.t - 6.0).abs() < 1e-5); // the triangle moved from z = 0 to z = 5
     /// ```
     pub fn refit(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
+        self.refit_with_boxes(mesh, &mesh.triangle_bounds())
+    }
+
+    /// [`MeshBvh::refit`] given the moved triangles' boxes (`boxes[i]` of triangle `i`), for callers
+    /// that need them too.
+    pub(crate) fn refit_with_boxes(
+        &mut self,
+        mesh: &TriangleMesh,
+        boxes: &[Aabb],
+    ) -> Result<(), Error> {
         if mesh.triangle_count() != self.triangle_count() {
             return Err(Error::PrimitiveCountMismatch {
                 primitives: self.triangle_count(),
                 triangles: mesh.triangle_count(),
             });
         }
-        self.bvh.refit(&mesh.triangle_bounds())?;
+        self.bvh.refit(boxes)?;
         // The shape is unchanged: the wide trees refit in place, the slot index stays.
         match &mut self.traversal {
             Traversal::Bvh2 { soa, triangles } => {

@@ -27,6 +27,9 @@ const SWEEP_MAX: usize = 1 << 15;
 // Split ranges are never leaves: leaves hold at most 255 primitives.
 const _: () = assert!(SWEEP_MAX > 255);
 
+/// Boxes gathered at a time by a sweep.
+const GATHER_BLOCK: usize = 256;
+
 /// [`Open::children`] of a leaf.
 const NO_CHILDREN: u32 = u32::MAX;
 
@@ -217,8 +220,18 @@ impl Sweep<'_> {
         // Prefix lengths rise strictly up the stack, and there are at most 96 of them (code and position bits).
         let mut stack: Vec<Open> = Vec::with_capacity(100);
         let mut written = 0;
+        // The boxes are read in sorted order, that is at random: a block at a time, by a loop with
+        // nothing else to wait for, so that many of those reads are in flight at once.
+        let mut block = [Aabb::EMPTY; GATHER_BLOCK];
+        let mut block_lo = hi + 1;
         for i in (lo..=hi).rev() {
-            let bounds = self.boxes[self.prim_indices[i] as usize];
+            if i < block_lo {
+                block_lo = i.saturating_sub(GATHER_BLOCK - 1).max(lo);
+                for (b, &p) in block.iter_mut().zip(&self.prim_indices[block_lo..=i]) {
+                    *b = self.boxes[p as usize];
+                }
+            }
+            let bounds = block[i - block_lo];
             let mut left = Open {
                 bounds,
                 first: i as u32,
