@@ -5,6 +5,9 @@
 //! The points are seeded surface samples: a triangle drawn uniformly among the non-degenerate ones, a
 //! uniform point on it, moved along its normal by exactly 1 % of the bounding-box diagonal, to either
 //! side at random.
+//!
+//! The first closest-point query builds the tree those queries share; its build time and size are
+//! reported on a line of their own, before the timed passes.
 
 use anyhow::{bail, Result};
 use boxwood::geometry::{is_degenerate, Sphere};
@@ -41,6 +44,26 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let points = near_surface_points(&named.mesh, QUERIES)?;
         spin.finish_and_clear();
         let diagonal = (named.mesh.bounds().max - named.mesh.bounds().min).length();
+        // The first closest-point query builds the search tree the others share: timed apart.
+        let started = std::time::Instant::now();
+        bvh.closest_point(points[0]);
+        let tree_ms = started.elapsed().as_secs_f64() * 1e3;
+        let tree_bytes = bvh.closest_point_tree_bytes();
+        let per_triangle = tree_bytes as f64 / named.mesh.triangle_count().max(1) as f64;
+        if args.json {
+            println!(
+                "{}",
+                json!({"mesh": named.name, "query": "closest_point_tree", "build_ms": round(tree_ms),
+                       "bytes": tree_bytes, "bytes_per_triangle": round(per_triangle)})
+            );
+        } else {
+            println!(
+                "{:<12} {:<16}    {tree_ms:>10.2} ms  {:.1} MB, {per_triangle:.1} bytes per triangle",
+                named.name,
+                "closest_tree",
+                tree_bytes as f64 / 1e6
+            );
+        }
         let mut sums = Vec::new();
         for pool in &pools {
             let threads = pool.current_num_threads();

@@ -4,7 +4,10 @@
 mod common;
 
 use boxwood::geometry::{closest_point_on_triangle, is_degenerate, Sphere};
-use boxwood::{Aabb, BuildConfig, BuilderKind, Bvh, ClosestPoint, MeshBvh, TriangleMesh, Vec3};
+use boxwood::wide::SimdPath;
+use boxwood::{
+    Aabb, BuildConfig, BuilderKind, Bvh, ClosestPoint, Layout, MeshBvh, TriangleMesh, Vec3,
+};
 use common::{load_shared, sphere, triangle_soup, Rng};
 use proptest::prelude::*;
 
@@ -301,7 +304,7 @@ fn huge_and_tiny_coordinates() {
                 let got = got.unwrap().distance as f64;
                 assert!(
                     (got - expected).abs() <= 1e-5 * expected.max(scale as f64 * 1e-3),
-                    "scale {scale}"
+                    "scale {scale}: {got} vs {expected} at {p:?}"
                 );
             }
         }
@@ -376,4 +379,102 @@ proptest! {
         let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
         check_closest(&mesh, &bvh, Vec3::new(px, py, pz), "proptest");
     }
+}
+
+/// The closest-point search runs on its own tree with SIMD distances: every SIMD path gives the same
+/// results bit for bit, and every layout (the `Bvh2` one on the detected path) the brute-force answer.
+#[test]
+fn closest_point_is_the_same_on_every_simd_path_and_layout() {
+    let mut rng = Rng(21);
+    let mut meshes = vec![
+        ("soup", triangle_soup(&mut rng, 600, 10.0, 1.2)),
+        ("sphere", sphere(3)),
+    ];
+    if let Some(bunny) = load_shared("bunny") {
+        meshes.push(("bunny", bunny));
+    }
+    for (name, mesh) in &meshes {
+        let b = mesh.bounds();
+        let points: Vec<Vec3> = (0..300)
+            .map(|_| b.min + (b.max - b.min) * rng.vec3(-0.3, 1.3))
+            .collect();
+        for layout in Layout::ALL {
+            let mut bvh = MeshBvh::with_layout(mesh, &BuildConfig::default(), layout).unwrap();
+            let reference = bvh.closest_points(&points);
+            for (&p, &got) in points.iter().zip(&reference) {
+                check_found(mesh, got, p, &format!("{name} {layout:?}"));
+            }
+            if bvh.simd().is_some() {
+                for path in SimdPath::available() {
+                    bvh.set_simd(path).unwrap();
+                    assert_eq!(bvh.closest_points(&points), reference, "{name} {path}");
+                    let within: Vec<_> = points
+                        .iter()
+                        .map(|&p| bvh.closest_point_within(p, 0.05))
+                        .collect();
+                    for ((&p, w), r) in points.iter().zip(within).zip(&reference) {
+                        let expected = r.filter(|r| r.distance <= 0.05);
+                        assert_eq!(w, expected, "{name} {path} within 0.05 at {p:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Thin triangles (aspect ratios up to 1e5), and points on faces, edges and corners.
+#[test]
+fn closest_point_on_thin_triangles_and_on_the_surface() {
+    let mut rng = Rng(22);
+    let mut positions = Vec::new();
+    for i in 0..300 {
+        let a = rng.vec3(0.0, 10.0);
+        let long = rng.direction() * rng.range(0.5, 2.0);
+        let thin = long.any_orthonormal_vector() * long.length() * 10f32.powi(-(i % 6));
+        positions.extend([a, a + long, a + long * rng.range(0.2, 0.8) + thin]);
+    }
+    let indices = (0..300).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
+    let mesh = TriangleMesh::new(positions, indices).unwrap();
+    let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
+    for i in 0..mesh.triangle_count() {
+        let [a, b, c] = mesh.triangle(i);
+        let (u, v) = (rng.f32() * 0.5, rng.f32() * 0.5);
+        let on_face = a + (b - a) * u + (c - a) * v;
+        for p in [on_face, (a + b) * 0.5, c, on_face + rng.vec3(-0.01, 0.01)] {
+            check_closest(&mesh, &bvh, p, &format!("thin triangle {i}"));
+        }
+    }
+    for p in soup_points(&mut rng, 300, -1.0, 11.0) {
+        check_closest(&mesh, &bvh, p, "thin triangles");
+    }
+}
+
+/// The search tree is built on first use; a refit drops it, and the next query sees the new shape.
+#[test]
+fn closest_point_follows_a_refit() {
+    let mut rng = Rng(23);
+    let mesh = triangle_soup(&mut rng, 400, 10.0, 1.0);
+    let mut bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
+    assert_eq!(bvh.closest_point_tree_bytes(), 0);
+    let points = soup_points(&mut rng, 100, -1.0, 11.0);
+    for &p in &points {
+        check_closest(&mesh, &bvh, p, "before the refit");
+    }
+    assert!(bvh.closest_point_tree_bytes() > 0);
+    let (positions, indices) = mesh.into_parts();
+    let moved: Vec<Vec3> = positions
+        .iter()
+        .map(|&p| p * 0.8 + Vec3::new(1.0, -2.0, 0.5) + rng.vec3(-0.3, 0.3))
+        .collect();
+    let moved = TriangleMesh::new(moved, indices).unwrap();
+    bvh.refit(&moved).unwrap();
+    assert_eq!(
+        bvh.closest_point_tree_bytes(),
+        0,
+        "the refit drops the tree"
+    );
+    for &p in &points {
+        check_closest(&moved, &bvh, p, "after the refit");
+    }
+    assert!(bvh.closest_point_tree_bytes() > 0);
 }

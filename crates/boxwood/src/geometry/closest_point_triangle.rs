@@ -56,6 +56,26 @@ fn ratio(n: f32, d: f32) -> f32 {
 #[inline]
 pub fn closest_point_on_triangle(p: Vec3, tri: &[Vec3; 3]) -> TrianglePoint {
     let [a, b, c] = *tri;
+    // The region tests multiply pairs of dot products, fourth powers of the triangle's size: outside
+    // `2^±30` those leave f32's range, so such triangles are measured moved to `a` and scaled by a
+    // power of two (exactly), which changes neither the parameters nor the region.
+    let size = (b - a).abs().max((c - a).abs()).max_element();
+    if size.is_normal() && !(2f32.powi(-30)..=2f32.powi(30)).contains(&size) {
+        let scale = 2f32.powi(-(size.log2().floor() as i32));
+        let [ab, ac] = [b - a, c - a].map(|e| e * scale);
+        let local = closest_point_by_regions((p - a) * scale, &[Vec3::ZERO, ab, ac]);
+        return TrianglePoint {
+            point: a + local.point / scale,
+            ..local
+        };
+    }
+    closest_point_by_regions(p, tri)
+}
+
+/// [`closest_point_on_triangle`] for a triangle whose size keeps the region tests in range.
+#[inline(always)]
+fn closest_point_by_regions(p: Vec3, tri: &[Vec3; 3]) -> TrianglePoint {
+    let [a, b, c] = *tri;
     let at = |point: Vec3, u: f32, v: f32, feature: TriangleFeature| TrianglePoint {
         point,
         u,
@@ -173,6 +193,23 @@ mod tests {
             let q = tri[0] * (1.0 - c.u - c.v) + tri[1] * c.u + tri[2] * c.v;
             assert!((q - c.point).length() < 1e-5);
             assert!(c.u >= 0.0 && c.v >= 0.0 && c.u + c.v <= 1.0 + 1e-6);
+        }
+    }
+
+    #[test]
+    fn tiny_and_huge_triangles_are_measured_as_unit_ones() {
+        let mut r = TestRng(12);
+        for _ in 0..200 {
+            let tri = [r.vec3(), r.vec3(), r.vec3()];
+            let p = r.vec3() * 2.0;
+            let unit = closest_point_on_triangle(p, &tri);
+            // 2^-100 and 2^100: fourth powers far outside f32's range.
+            for scale in [2f32.powi(-100), 2f32.powi(100)] {
+                let c = closest_point_on_triangle(p * scale, &tri.map(|v| v * scale));
+                assert_eq!(c.feature, unit.feature);
+                assert!((c.u - unit.u).abs() < 1e-5 && (c.v - unit.v).abs() < 1e-5);
+                assert!((c.point / scale - unit.point).length() < 1e-5);
+            }
         }
     }
 

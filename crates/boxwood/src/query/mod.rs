@@ -10,6 +10,7 @@ mod stack;
 mod top_down;
 mod tree_pairs;
 
+pub(crate) use nearest::search_limit;
 pub use overlap::OverlapVolume;
 pub(crate) use ray::{any_hit_with, closest_hit_with, Traverse};
 pub use ray::{ClosestHit, TraversalCounts};

@@ -55,7 +55,7 @@ impl QueryPoint {
 
 /// The squared search radius for `max_distance`, `None` for a query that can find nothing (a NaN or
 /// infinite point, a NaN or negative radius).
-fn search_limit(point: Vec3, max_distance: f32) -> Option<f32> {
+pub(crate) fn search_limit(point: Vec3, max_distance: f32) -> Option<f32> {
     (point.is_finite() && max_distance >= 0.0).then_some(max_distance * max_distance)
 }
 

@@ -32,6 +32,9 @@ pub(crate) struct BlasHit {
 }
 
 /// One bottom-level acceleration structure.
+// A scene holds one per geometry, so the triangle variant's size (a whole `MeshBvh`) costs nothing
+// worth a box and its indirection on the trace path.
+#[allow(clippy::large_enum_variant)]
 pub(crate) enum Blas {
     Triangles(TriangleBlas),
     Custom(CustomBlas),

@@ -1,12 +1,14 @@
 //! The triangle-mesh accelerator: a BVH with its triangles copied into BVH order.
 
+use std::sync::OnceLock;
+
 use glam::Vec3;
 
 use super::Layout;
 use crate::geometry::{intersect_triangle_along, is_degenerate, TriangleHit, WatertightRay};
 use crate::layout::Soa2;
 use crate::query::Traverse;
-use crate::wide::{Bvh4, Bvh8, SimdPath};
+use crate::wide::{Bvh4, Bvh8, PointTree, SimdPath};
 use crate::{BuildConfig, Bvh, Error, Ray, TriangleMesh};
 
 /// A ray hit on a triangle mesh: distance, barycentrics (`(1 - u - v) * v0 + u * v1 + v * v2`) and the
@@ -55,7 +57,12 @@ pub struct MeshBvh {
     /// (`packet * 4 + lane`), for the queries that walk the canonical tree (closest point, every hit,
     /// mesh against mesh). Empty for `Bvh2`, whose triangles are in slot order already.
     slot_lanes: Vec<u32>,
+    /// The closest-point queries' own tree, built on first use (see `scene/proximity.rs`).
+    point_tree: OnceLock<Option<Box<PointTree<POINT_TREE_WIDTH>>>>,
 }
+
+/// The closest-point tree's node width.
+pub(super) const POINT_TREE_WIDTH: usize = 8;
 
 /// The layouts' data: only what the chosen one needs.
 #[derive(Clone, Debug)]
@@ -142,6 +149,7 @@ impl MeshBvh {
             slot_lanes: traversal.slot_lanes(&bvh),
             traversal,
             bvh,
+            point_tree: OnceLock::new(),
         })
     }
 
@@ -198,6 +206,7 @@ impl MeshBvh {
             });
         }
         self.bvh.refit(&mesh.triangle_bounds())?;
+        self.point_tree = OnceLock::new();
         // The shape is unchanged: the wide trees refit in place, the slot index stays.
         match &mut self.traversal {
             Traversal::Bvh2 { soa, triangles } => {
@@ -223,6 +232,23 @@ impl MeshBvh {
             Traversal::Bvh4(w) => w.triangle_at(self.slot_lanes[slot as usize]),
             Traversal::Bvh8(w) => w.triangle_at(self.slot_lanes[slot as usize]),
         }
+    }
+
+    /// The closest-point tree, built on the first call (`None` where it cannot be built, which
+    /// leaves the closest-point queries on the canonical tree).
+    pub(super) fn point_tree(&self) -> Option<&PointTree<POINT_TREE_WIDTH>> {
+        self.point_tree
+            .get_or_init(|| {
+                PointTree::new(&self.bvh, |slot| self.triangle_at_slot(slot))
+                    .ok()
+                    .map(Box::new)
+            })
+            .as_deref()
+    }
+
+    /// The closest-point tree when a query has built it.
+    pub(super) fn built_point_tree(&self) -> Option<&PointTree<POINT_TREE_WIDTH>> {
+        self.point_tree.get().and_then(Option::as_deref)
     }
 
     /// Visits every triangle of every leaf the ray reaches, as `visit(prim, corners)`, which returns

@@ -3,13 +3,22 @@
 //!
 //! Degenerate triangles, stored as NaN by [`MeshBvh`], measure as NaN and are never returned: the
 //! queries see only triangles of nonzero area.
+//!
+//! The closest-point queries walk a tree of their own, built on the first such query and dropped by
+//! [`MeshBvh::refit`]: the triangles four to a block with their barycentric rows precomputed, under
+//! 8-wide nodes, searched with SIMD box distances and a branch-free SIMD triangle distance (see
+//! `wide/point.rs`). The other queries walk the canonical tree.
 
 use glam::{Affine3A, Vec3};
 
 use super::MeshBvh;
 use crate::build::morton::morton30;
-use crate::geometry::{closest_point_on_triangle, triangles_intersect, Sphere, TriangleFeature};
+use crate::geometry::{
+    closest_point_on_triangle, triangles_intersect, Sphere, TriangleFeature, TrianglePoint,
+};
 use crate::parallel;
+use crate::query::search_limit;
+use crate::wide::SimdPath;
 
 /// The point of a mesh closest to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,6 +46,11 @@ impl MeshBvh {
     /// Distances are compared squared in `f32`, so coordinates and distances should lie between about
     /// `1e-18` and `1e18` in magnitude, where their squares neither underflow nor overflow.
     ///
+    /// The first closest-point query builds the search tree these queries share (about half a second
+    /// for a million triangles; [`MeshBvh::closest_point_tree_bytes`] tells its size). The SIMD path is
+    /// the mesh's ([`MeshBvh::simd`], detected for the `Bvh2` layout); every path gives the same
+    /// result.
+    ///
     /// ```
     /// use boxwood::{BuildConfig, MeshBvh, TriangleMesh, Vec3};
     /// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
@@ -55,12 +69,15 @@ impl MeshBvh {
     /// query faster: whole subtrees are skipped from the start.
     #[inline]
     pub fn closest_point_within(&self, point: Vec3, max_distance: f32) -> Option<ClosestPoint> {
-        let (d2, (prim, c)) =
-            self.bvh()
-                .closest_primitive(point, max_distance, |slot, id, _| {
-                    let c = closest_point_on_triangle(point, &self.triangle_at_slot(slot));
-                    Some(((point - c.point).length_squared(), (id, c)))
-                })?;
+        let limit = search_limit(point, max_distance)?;
+        let (d2, prim, c) = match self.point_tree() {
+            Some(tree) => {
+                let simd = self.simd().unwrap_or_else(SimdPath::detect);
+                let f = tree.closest_triangle(point, limit, simd)?;
+                (f.distance_squared, f.prim, f.point)
+            }
+            None => self.closest_on_canonical_tree(point, max_distance)?,
+        };
         Some(ClosestPoint {
             point: c.point,
             distance: d2.sqrt(),
@@ -69,6 +86,37 @@ impl MeshBvh {
             v: c.v,
             feature: c.feature,
         })
+    }
+
+    /// The closest triangle by the canonical tree (the `Bvh2` layout's path, and the reference the
+    /// wide layouts' SIMD search is tested against): squared distance, triangle, closest point.
+    fn closest_on_canonical_tree(
+        &self,
+        point: Vec3,
+        max_distance: f32,
+    ) -> Option<(f32, u32, TrianglePoint)> {
+        let (d2, (prim, c)) =
+            self.bvh()
+                .closest_primitive(point, max_distance, |slot, id, _| {
+                    let c = closest_point_on_triangle(point, &self.triangle_at_slot(slot));
+                    Some(((point - c.point).length_squared(), (id, c)))
+                })?;
+        Some((d2, prim, c))
+    }
+
+    /// Bytes of the closest-point queries' own tree (nodes and triangle blocks, about 90 per
+    /// triangle), or 0 before the first closest-point query has built it.
+    ///
+    /// ```
+    /// use boxwood::{BuildConfig, MeshBvh, TriangleMesh, Vec3};
+    /// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+    /// let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
+    /// assert_eq!(bvh.closest_point_tree_bytes(), 0);
+    /// bvh.closest_point(Vec3::Z);
+    /// assert!(bvh.closest_point_tree_bytes() > 0);
+    /// ```
+    pub fn closest_point_tree_bytes(&self) -> usize {
+        self.built_point_tree().map_or(0, |t| t.bytes())
     }
 
     /// [`MeshBvh::closest_point`] of every point, in parallel (with the `parallel` feature). The

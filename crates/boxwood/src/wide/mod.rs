@@ -7,6 +7,8 @@
 //! - `lanes.rs`, `lanes_x86.rs`: the vector operations, scalar (the reference) and on x86 registers;
 //! - `simd.rs`: which path runs ([`SimdPath`], the [`SIMD_ENV`] override);
 //! - `traverse.rs`: closest and any hit, written once over the lane types;
+//! - `point_tree.rs`, `point.rs`: the closest-point tree (triangles four to a block with precomputed
+//!   normals and barycentric rows) and its query (box distances and a triangle filter in SIMD);
 //! - `tree.rs`: [`WideBvh`], [`Bvh4`], [`Bvh8`].
 //!
 //! Every path gives the same answers bit for bit: the same IEEE operations in the same order, so hit or
@@ -19,6 +21,8 @@ mod lanes;
 mod lanes_x86;
 mod node;
 mod packet;
+mod point;
+mod point_tree;
 mod refit;
 mod simd;
 mod traverse;
@@ -26,5 +30,6 @@ mod tree;
 
 pub use node::WideNode;
 pub use packet::TriPacket;
+pub(crate) use point_tree::PointTree;
 pub use simd::{SimdPath, SIMD_ENV};
 pub use tree::{Bvh4, Bvh8, WideBvh};

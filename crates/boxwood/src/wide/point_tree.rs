@@ -1,0 +1,295 @@
+//! The tree the closest-point queries walk: the mesh's non-degenerate triangles packed four to a block
+//! with what a branch-free distance filter needs precomputed, under wide nodes over the blocks.
+//!
+//! Blocks are filled greedily from the canonical tree's leaves in depth-first order (neighbouring
+//! leaves are near each other, and whole leaves stay together where they fit), so nearly every lane
+//! holds a triangle; a binned SAH tree with one block per leaf is built over the blocks' boxes and
+//! collapsed into `W`-wide nodes, the largest child opened first.
+
+use glam::{DVec3, Vec3};
+
+use super::node::WideNode;
+use crate::{Aabb, BuildConfig, Bvh, Error};
+
+/// Four triangles SoA (`[row][axis][lane]`): the corners `a, b, c`, the unit normal, and the rows
+/// `u_row, v_row` that give the barycentrics of a point's projection, `u = u_row . (p - a)` (the
+/// weight of `b`) and `v = v_row . (p - a)` (of `c`). Unused lanes hold NaN, which no filter passes.
+///
+/// 320 bytes (80 per triangle when full).
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PointBlock {
+    pub corners: [[[f32; 4]; 3]; 3],
+    pub normal: [[f32; 4]; 3],
+    pub u_row: [[f32; 4]; 3],
+    pub v_row: [[f32; 4]; 3],
+    /// The triangle of each lane in the mesh; unused lanes repeat lane 0's (never reported).
+    pub prims: [u32; 4],
+}
+
+impl PointBlock {
+    /// Packs one to four triangles `(mesh index, corners)` of nonzero area.
+    fn pack(tris: &[(u32, [Vec3; 3])]) -> Self {
+        debug_assert!((1..=4).contains(&tris.len()));
+        let mut block = Self {
+            corners: [[[f32::NAN; 4]; 3]; 3],
+            normal: [[f32::NAN; 4]; 3],
+            u_row: [[f32::NAN; 4]; 3],
+            v_row: [[f32::NAN; 4]; 3],
+            prims: [tris[0].0; 4],
+        };
+        for (lane, &(prim, tri)) in tris.iter().enumerate() {
+            block.prims[lane] = prim;
+            // In f64, so that thin triangles keep an accurate normal and rows.
+            let [a, b, c] = tri.map(|v| v.as_dvec3());
+            let (ab, ac) = (b - a, c - a);
+            let n = ab.cross(ac);
+            let n2 = n.length_squared();
+            let rows: [DVec3; 3] = [n / n2.sqrt(), ac.cross(n) / n2, n.cross(ab) / n2];
+            for axis in 0..3 {
+                for (corner, v) in tri.iter().enumerate() {
+                    block.corners[corner][axis][lane] = v[axis];
+                }
+                block.normal[axis][lane] = rows[0][axis] as f32;
+                block.u_row[axis][lane] = rows[1][axis] as f32;
+                block.v_row[axis][lane] = rows[2][axis] as f32;
+            }
+        }
+        block
+    }
+
+    /// The corners of the triangle in `lane`.
+    #[inline]
+    pub fn corners_of(&self, lane: usize) -> [Vec3; 3] {
+        self.corners
+            .map(|c| Vec3::new(c[0][lane], c[1][lane], c[2][lane]))
+    }
+
+    fn bounds(tris: &[(u32, [Vec3; 3])]) -> Aabb {
+        Aabb::from_points(tris.iter().flat_map(|(_, t)| *t))
+    }
+}
+
+/// The closest-point tree: `W`-wide nodes (root at 0; a lane with `count > 0` is a leaf of the blocks
+/// `child .. child + count`) over [`PointBlock`]s. Empty when the mesh has no triangle of nonzero area.
+#[derive(Clone, Debug)]
+pub(crate) struct PointTree<const W: usize> {
+    pub nodes: Vec<WideNode<W>>,
+    pub blocks: Vec<PointBlock>,
+    /// Wide levels from the root to the deepest leaf.
+    pub depth: u32,
+}
+
+impl<const W: usize> PointTree<W> {
+    /// The tree over the triangles of `bvh`'s leaves; `triangle(slot)` gives the corners at a slot,
+    /// NaN for a degenerate triangle (left out).
+    pub fn new(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3]) -> Result<Self, Error> {
+        let (blocks, boxes) = pack_leaves(bvh, triangle);
+        let mut tree = Self {
+            nodes: Vec::new(),
+            blocks: Vec::new(),
+            depth: 0,
+        };
+        if boxes.is_empty() {
+            return Ok(tree);
+        }
+        let config = BuildConfig {
+            max_leaf_size: 1,
+            ..BuildConfig::default()
+        };
+        let over_blocks = Bvh::build(&boxes, &config)?;
+        tree.blocks = over_blocks
+            .prim_indices()
+            .iter()
+            .map(|&b| blocks[b as usize])
+            .collect();
+        tree.collapse(&over_blocks);
+        Ok(tree)
+    }
+
+    /// Wide nodes from the binary tree over the blocks (slots = positions in `self.blocks`).
+    fn collapse(&mut self, bvh: &Bvh) {
+        let bin = bvh.nodes();
+        self.nodes.push(WideNode::empty());
+        // (binary node, wide node it opens into, that node's depth)
+        let mut work = vec![(0u32, 0usize, 1u32)];
+        while let Some((root, wide, depth)) = work.pop() {
+            self.depth = self.depth.max(depth);
+            let mut children = if bin[root as usize].is_leaf() {
+                vec![root]
+            } else {
+                let first = bin[root as usize].first;
+                vec![first, first + 1]
+            };
+            // Open the interior child of largest area until the node is full.
+            while children.len() < W {
+                let largest = children
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &c)| !bin[c as usize].is_leaf())
+                    .max_by(|(_, &x), (_, &y)| {
+                        let area = |c: u32| bin[c as usize].bounds().half_area();
+                        area(x).total_cmp(&area(y))
+                    })
+                    .map(|(i, _)| i);
+                let Some(i) = largest else { break };
+                let first = bin[children[i] as usize].first;
+                children[i] = first;
+                children.push(first + 1);
+            }
+            for (lane, &c) in children.iter().enumerate() {
+                let node = &bin[c as usize];
+                if node.is_leaf() {
+                    self.nodes[wide].set(lane, &node.bounds(), node.first, node.count);
+                } else {
+                    let index = self.nodes.len();
+                    self.nodes.push(WideNode::empty());
+                    self.nodes[wide].set(lane, &node.bounds(), index as u32, 0);
+                    work.push((c, index, depth + 1));
+                }
+            }
+        }
+    }
+
+    /// Bytes of the nodes and the blocks.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.nodes.as_slice()) + std::mem::size_of_val(self.blocks.as_slice())
+    }
+}
+
+/// The blocks and their boxes: leaves taken in depth-first order, a leaf added to the open block when
+/// it fits, else starting a new one (a leaf of more than four fills blocks of its own).
+fn pack_leaves(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3]) -> (Vec<PointBlock>, Vec<Aabb>) {
+    let (nodes, ids) = (bvh.nodes(), bvh.prim_indices());
+    let mut blocks = Vec::new();
+    let mut boxes = Vec::new();
+    let mut open: Vec<(u32, [Vec3; 3])> = Vec::with_capacity(4);
+    let mut flush = |open: &mut Vec<(u32, [Vec3; 3])>| {
+        if !open.is_empty() {
+            blocks.push(PointBlock::pack(open));
+            boxes.push(PointBlock::bounds(open));
+            open.clear();
+        }
+    };
+    let mut stack = if nodes.is_empty() { vec![] } else { vec![0u32] };
+    while let Some(n) = stack.pop() {
+        let node = &nodes[n as usize];
+        if !node.is_leaf() {
+            stack.extend([node.first + 1, node.first]);
+            continue;
+        }
+        let leaf: Vec<(u32, [Vec3; 3])> = (node.first..node.first + node.count)
+            .map(|slot| (ids[slot as usize], triangle(slot)))
+            .filter(|(_, t)| t.iter().all(|v| v.is_finite()))
+            .collect();
+        if open.len() + leaf.len() > 4 {
+            flush(&mut open);
+        }
+        for t in leaf {
+            open.push(t);
+            if open.len() == 4 {
+                flush(&mut open);
+            }
+        }
+    }
+    flush(&mut open);
+    (blocks, boxes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::is_degenerate;
+    use crate::test_rng::TestRng;
+
+    /// Random triangles, every fifth one degenerate (a repeated corner).
+    fn soup(n: usize) -> Vec<[Vec3; 3]> {
+        let mut r = TestRng(31);
+        (0..n)
+            .map(|i| {
+                let a = r.vec3() * 10.0;
+                let b = a + r.vec3() - 0.5;
+                [a, b, if i % 5 == 0 { b } else { a + r.vec3() - 0.5 }]
+            })
+            .collect()
+    }
+
+    fn tree_of(tris: &[[Vec3; 3]]) -> PointTree<8> {
+        let boxes: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points(*t)).collect();
+        let bvh = Bvh::build(&boxes, &BuildConfig::default()).unwrap();
+        let ids = bvh.prim_indices().to_vec();
+        PointTree::new(&bvh, |slot| {
+            let t = tris[ids[slot as usize] as usize];
+            if is_degenerate(t) {
+                [Vec3::NAN; 3]
+            } else {
+                t
+            }
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn every_triangle_of_nonzero_area_is_in_one_lane_inside_its_boxes() {
+        for n in [0, 1, 3, 4, 5, 17, 1000] {
+            let tris = soup(n);
+            let tree = tree_of(&tris);
+            let mut seen = vec![0; n];
+            // (node, the box it lies in)
+            let mut work = if tree.nodes.is_empty() {
+                vec![]
+            } else {
+                vec![(0usize, Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)))]
+            };
+            while let Some((index, outer)) = work.pop() {
+                let node = &tree.nodes[index];
+                for lane in (0..8).filter(|&l| !node.is_empty_lane(l)) {
+                    let b = node.lane_bounds(lane);
+                    assert!(
+                        outer.contains_aabb(&b),
+                        "n = {n}: a child box outside its parent"
+                    );
+                    if node.count[lane] == 0 {
+                        work.push((node.child[lane] as usize, b));
+                        continue;
+                    }
+                    let first = node.child[lane] as usize;
+                    for block in &tree.blocks[first..first + node.count[lane] as usize] {
+                        for lane in (0..4).filter(|&l| !block.corners[0][0][l].is_nan()) {
+                            let prim = block.prims[lane] as usize;
+                            assert_eq!(block.corners_of(lane), tris[prim]);
+                            assert!(block.corners_of(lane).iter().all(|&v| b.contains_point(v)));
+                            seen[prim] += 1;
+                        }
+                    }
+                }
+            }
+            for (i, t) in tris.iter().enumerate() {
+                assert_eq!(
+                    seen[i],
+                    usize::from(!is_degenerate(*t)),
+                    "n = {n}, triangle {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn blocks_are_nearly_full_and_rows_give_barycentrics() {
+        let tris = soup(1000);
+        let tree = tree_of(&tris);
+        let good = tris.iter().filter(|t| !is_degenerate(**t)).count();
+        // Whole leaves go together, so a few lanes stay empty; most blocks are full.
+        assert!(
+            tree.blocks.len() * 4 < good * 3 / 2,
+            "{} blocks",
+            tree.blocks.len()
+        );
+        let block = &tree.blocks[0];
+        let [a, b, c] = block.corners_of(0);
+        let p = a + (b - a) * 0.25 + (c - a) * 0.5 + (b - a).cross(c - a);
+        let row = |r: &[[f32; 4]; 3]| Vec3::new(r[0][0], r[1][0], r[2][0]);
+        assert!((row(&block.u_row).dot(p - a) - 0.25).abs() < 1e-4);
+        assert!((row(&block.v_row).dot(p - a) - 0.5).abs() < 1e-4);
+    }
+}
