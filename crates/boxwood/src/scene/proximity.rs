@@ -104,8 +104,8 @@ impl MeshBvh {
         Some((d2, prim, c))
     }
 
-    /// Bytes of the closest-point queries' own tree (nodes and triangle blocks, about 90 per
-    /// triangle), or 0 before the first closest-point query has built it.
+    /// Bytes of the closest-point queries' own tree (nodes and triangle blocks: 115 per triangle on
+    /// dragon), or 0 before the first closest-point query has built it.
     ///
     /// ```
     /// use boxwood::{BuildConfig, MeshBvh, TriangleMesh, Vec3};
