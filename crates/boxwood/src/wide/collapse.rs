@@ -5,12 +5,21 @@
 //! end as leaves is decided bottom-up with the SAH of the *wide* tree: a subtree becomes one leaf when
 //! testing its triangles as `ceil(n / P)` blocks costs less than a wide node over what opening it would
 //! give. So the cost of the packing (half-empty blocks cost as much as full ones) is part of the decision.
+//!
+//! The layout is that of a depth-first walk which numbers a node's interior children together when it
+//! meets the node and then descends into the last of them first. So every wide subtree's descendants,
+//! and its blocks, are one contiguous run of the output whose length the plan knows: the output is
+//! allocated once and large subtrees fill their own runs in parallel, with the same result on any number
+//! of threads.
+
+use std::sync::atomic::{AtomicU32, Ordering};
 
 use glam::Vec3;
 
 use super::node::WideNode;
 use super::packet::TriPacket;
-use crate::{Aabb, Bvh, TriangleMesh};
+use crate::parallel::join;
+use crate::{Bvh, TriangleMesh};
 
 /// SAH weight of one wide-node test.
 const NODE_COST: f32 = 1.0;
@@ -18,6 +27,10 @@ const NODE_COST: f32 = 1.0;
 const BLOCK_COST: f32 = 1.0;
 /// Interior binary subtrees become leaves only up to this many blocks; binary leaves always stay leaves.
 const MAX_LEAF_BLOCKS: usize = 2;
+/// Binary (plan) or wide (fill) levels near the root that split their subtrees into parallel tasks;
+/// below them, and in subtrees of fewer than [`MIN_PARALLEL_BLOCKS`] blocks, the work is sequential.
+const PARALLEL_LEVELS: u32 = 12;
+const MIN_PARALLEL_BLOCKS: u32 = 1024;
 
 /// A wide tree: nodes (root first), triangle blocks, and depth (edges from the root to the deepest node).
 pub(crate) struct Collapsed<const W: usize, const P: usize> {
@@ -26,32 +39,72 @@ pub(crate) struct Collapsed<const W: usize, const P: usize> {
     pub depth: u32,
 }
 
-/// Per binary node: its box, its primitive count, and whether the wide tree keeps it as one leaf.
-struct Plan {
-    bounds: Vec<Aabb>,
-    prims: Vec<usize>,
-    as_leaf: Vec<bool>,
+/// What the plan decided for one binary node.
+#[derive(Clone, Copy)]
+struct Decision {
+    /// SAH cost of the wide subtree (or leaf) made from it.
+    cost: f32,
+    prims: u32,
+    as_leaf: bool,
+    /// Blocks of its subtree.
+    blocks: u32,
+    /// Wide nodes below the one made from it (0 for a leaf).
+    nodes_below: u32,
 }
 
+/// One [`Decision`] per binary node. Subtrees are planned in parallel, each writing only its own nodes'
+/// slots, so the slots are atomics (plain loads and stores on x86-64) rather than a locked array.
+struct Plan {
+    slots: Vec<[AtomicU32; 4]>,
+}
+
+/// The high bit of the blocks slot holds `as_leaf` (a tree has fewer than 2^31 blocks: `u32` prim ids).
+const LEAF_BIT: u32 = 1 << 31;
+
 impl Plan {
+    fn get(&self, node: usize) -> Decision {
+        let [cost, prims, blocks, nodes_below] = self.slots[node]
+            .each_ref()
+            .map(|s| s.load(Ordering::Relaxed));
+        Decision {
+            cost: f32::from_bits(cost),
+            prims,
+            as_leaf: blocks & LEAF_BIT != 0,
+            blocks: blocks & !LEAF_BIT,
+            nodes_below,
+        }
+    }
+
+    fn set(&self, node: usize, d: Decision) {
+        let blocks = d.blocks | if d.as_leaf { LEAF_BIT } else { 0 };
+        for (slot, value) in
+            self.slots[node]
+                .iter()
+                .zip([d.cost.to_bits(), d.prims, blocks, d.nodes_below])
+        {
+            slot.store(value, Ordering::Relaxed);
+        }
+    }
+
+    fn is_leaf(&self, node: usize) -> bool {
+        self.slots[node][2].load(Ordering::Relaxed) & LEAF_BIT != 0
+    }
+
     /// The binary nodes a wide node over `node` gets as children: start with its two children, then open
     /// the largest-area child that is not a leaf until there are `W` (or nothing is left to open).
     fn children<const W: usize>(&self, bvh: &Bvh, node: usize) -> ([usize; W], usize) {
-        let first = bvh.nodes()[node].first as usize;
+        let nodes = bvh.nodes();
+        let first = nodes[node].first as usize;
         let mut set = [0usize; W];
         set[0] = first;
         set[1] = first + 1;
         let mut len = 2;
         while len < W {
             let widest = (0..len)
-                .filter(|&i| !self.as_leaf[set[i]])
-                .max_by(|&a, &b| {
-                    self.bounds[set[a]]
-                        .half_area()
-                        .total_cmp(&self.bounds[set[b]].half_area())
-                });
+                .filter(|&i| !self.is_leaf(set[i]))
+                .max_by(|&a, &b| half_area(bvh, set[a]).total_cmp(&half_area(bvh, set[b])));
             let Some(i) = widest else { break };
-            let opened = bvh.nodes()[set[i]].first as usize;
+            let opened = nodes[set[i]].first as usize;
             set[i] = opened;
             set[len] = opened + 1;
             len += 1;
@@ -60,67 +113,253 @@ impl Plan {
     }
 }
 
-fn leaf_cost<const P: usize>(area: f32, prims: usize) -> f32 {
-    area * BLOCK_COST * prims.div_ceil(P) as f32
+fn half_area(bvh: &Bvh, node: usize) -> f32 {
+    bvh.nodes()[node].bounds().half_area()
 }
 
-/// Decides, children before parents, which subtrees become leaves (see the module docs).
-fn plan<const W: usize, const P: usize>(bvh: &Bvh) -> Plan {
-    let nodes = bvh.nodes();
-    let mut plan = Plan {
-        bounds: nodes.iter().map(|n| n.bounds()).collect(),
-        prims: vec![0; nodes.len()],
-        as_leaf: vec![false; nodes.len()],
+fn leaf_cost<const P: usize>(area: f32, prims: u32) -> f32 {
+    area * BLOCK_COST * (prims as usize).div_ceil(P) as f32
+}
+
+/// Decides `node` once its children (and the nodes opening them reaches) are decided.
+fn decide<const W: usize, const P: usize>(plan: &Plan, bvh: &Bvh, node: usize) {
+    let n = &bvh.nodes()[node];
+    let area = half_area(bvh, node);
+    if n.is_leaf() {
+        let blocks = (n.count as usize).div_ceil(P) as u32;
+        let cost = leaf_cost::<P>(area, n.count);
+        plan.set(
+            node,
+            Decision {
+                cost,
+                prims: n.count,
+                as_leaf: true,
+                blocks,
+                nodes_below: 0,
+            },
+        );
+        return;
+    }
+    let first = n.first as usize;
+    let prims = plan.get(first).prims + plan.get(first + 1).prims;
+    let (children, len) = plan.children::<W>(bvh, node);
+    let lanes = children[..len].iter().map(|&c| plan.get(c));
+    let wide = area * NODE_COST + lanes.clone().map(|d| d.cost).sum::<f32>();
+    let as_leaf = prims as usize <= MAX_LEAF_BLOCKS * P && leaf_cost::<P>(area, prims) <= wide;
+    let decision = if as_leaf {
+        let blocks = (prims as usize).div_ceil(P) as u32;
+        Decision {
+            cost: leaf_cost::<P>(area, prims),
+            prims,
+            as_leaf,
+            blocks,
+            nodes_below: 0,
+        }
+    } else {
+        Decision {
+            cost: wide,
+            prims,
+            as_leaf,
+            blocks: lanes.clone().map(|d| d.blocks).sum(),
+            nodes_below: lanes
+                .filter(|d| !d.as_leaf)
+                .map(|d| 1 + d.nodes_below)
+                .sum(),
+        }
     };
-    let mut cost = vec![0.0f32; nodes.len()];
-    // Pre-order, so that the reverse visits children before their parent.
-    let mut order = Vec::with_capacity(nodes.len());
-    let mut stack = vec![0usize];
-    while let Some(i) = stack.pop() {
-        order.push(i);
-        if !nodes[i].is_leaf() {
-            stack.extend([nodes[i].first as usize, nodes[i].first as usize + 1]);
-        }
-    }
-    for &i in order.iter().rev() {
-        let node = &nodes[i];
-        let area = plan.bounds[i].half_area();
-        if node.is_leaf() {
-            plan.prims[i] = node.count as usize;
-            plan.as_leaf[i] = true;
-            cost[i] = leaf_cost::<P>(area, plan.prims[i]);
-            continue;
-        }
-        let first = node.first as usize;
-        plan.prims[i] = plan.prims[first] + plan.prims[first + 1];
-        let (children, len) = plan.children::<W>(bvh, i);
-        let wide = area * NODE_COST + children[..len].iter().map(|&c| cost[c]).sum::<f32>();
-        let as_leaf =
-            plan.prims[i] <= MAX_LEAF_BLOCKS * P && leaf_cost::<P>(area, plan.prims[i]) <= wide;
-        plan.as_leaf[i] = as_leaf;
-        cost[i] = if as_leaf {
-            leaf_cost::<P>(area, plan.prims[i])
-        } else {
-            wide
-        };
-    }
-    plan
+    plan.set(node, decision);
 }
 
-/// The mesh triangles of a binary subtree, in BVH order, with their indices.
-fn subtree_triangles(bvh: &Bvh, mesh: &TriangleMesh, root: usize, out: &mut Vec<(u32, [Vec3; 3])>) {
-    out.clear();
-    let mut stack = vec![root];
-    while let Some(i) = stack.pop() {
+/// Decides every node of the subtree at `root`, children before parents: in parallel near the root
+/// (each task owns a subtree, and a node is decided after the join of its children's tasks), then
+/// sequentially with an explicit stack, so deep trees cannot overflow the call stack.
+fn plan_subtree<const W: usize, const P: usize>(plan: &Plan, bvh: &Bvh, root: usize, level: u32) {
+    let n = &bvh.nodes()[root];
+    if level < PARALLEL_LEVELS && !n.is_leaf() {
+        let first = n.first as usize;
+        join(
+            || plan_subtree::<W, P>(plan, bvh, first, level + 1),
+            || plan_subtree::<W, P>(plan, bvh, first + 1, level + 1),
+        );
+        decide::<W, P>(plan, bvh, root);
+        return;
+    }
+    // (node, whether its children are decided)
+    let mut stack = vec![(root, false)];
+    while let Some((i, children_done)) = stack.pop() {
         let n = &bvh.nodes()[i];
-        if n.is_leaf() {
-            for &id in &bvh.prim_indices()[n.first as usize..(n.first + n.count) as usize] {
-                out.push((id, mesh.triangle(id as usize)));
-            }
+        if n.is_leaf() || children_done {
+            decide::<W, P>(plan, bvh, i);
         } else {
-            // Left subtree first.
-            stack.extend([n.first as usize + 1, n.first as usize]);
+            stack.extend([
+                (i, true),
+                (n.first as usize, false),
+                (n.first as usize + 1, false),
+            ]);
         }
+    }
+}
+
+/// Where one wide subtree goes: the node itself, the run of its descendants (global index `base`) and
+/// the run of its blocks (global index `first_block`).
+struct Target<'a, const W: usize, const P: usize> {
+    binary: usize,
+    node: &'a mut WideNode<W>,
+    below: &'a mut [WideNode<W>],
+    base: u32,
+    blocks: &'a mut [TriPacket<P>],
+    first_block: u32,
+    depth: u32,
+}
+
+struct Collapser<'a, const W: usize, const P: usize> {
+    bvh: &'a Bvh,
+    mesh: &'a TriangleMesh,
+    plan: Plan,
+}
+
+impl<const W: usize, const P: usize> Collapser<'_, W, P> {
+    /// The wide node over `binary`: interior lanes numbered from `first_child` in lane order, leaf lanes
+    /// packed into the front of `blocks` (global index `first_block`) in lane order. Also its interior
+    /// children, and the blocks it used.
+    fn make_node(
+        &self,
+        binary: usize,
+        first_child: u32,
+        blocks: &mut [TriPacket<P>],
+        first_block: u32,
+    ) -> (WideNode<W>, [usize; W], usize, usize) {
+        let (children, len) = self.plan.children::<W>(self.bvh, binary);
+        let mut node = WideNode::empty();
+        let mut interior = [0usize; W];
+        let (mut interior_len, mut used) = (0, 0);
+        for (lane, &c) in children[..len].iter().enumerate() {
+            let bounds = self.bvh.nodes()[c].bounds();
+            let d = self.plan.get(c);
+            if d.as_leaf {
+                let count = d.blocks as usize;
+                self.pack_leaf(c, &mut blocks[used..used + count]);
+                node.set(lane, &bounds, first_block + used as u32, d.blocks);
+                used += count;
+            } else {
+                node.set(lane, &bounds, first_child + interior_len as u32, 0);
+                interior[interior_len] = c;
+                interior_len += 1;
+            }
+        }
+        (node, interior, interior_len, used)
+    }
+
+    /// Packs the triangles of the binary subtree at `binary` (a leaf of the wide tree), in BVH order
+    /// (left subtree first), `P` to a block, into `out` (exactly its blocks).
+    fn pack_leaf(&self, binary: usize, out: &mut [TriPacket<P>]) {
+        let (nodes, ids) = (self.bvh.nodes(), self.bvh.prim_indices());
+        let mut lane_buf = [(0u32, [Vec3::ZERO; 3]); P];
+        let (mut lanes, mut next) = (0, 0);
+        let mut push = |id: u32| {
+            lane_buf[lanes] = (id, self.mesh.triangle(id as usize));
+            lanes += 1;
+            if lanes == P {
+                out[next] = TriPacket::pack(&lane_buf);
+                (lanes, next) = (0, next + 1);
+            }
+        };
+        // An interior wide leaf holds at most `MAX_LEAF_BLOCKS * P` triangles (`P <= 8`), so fewer
+        // binary nodes than that wait on the stack at any time.
+        let mut stack = [0usize; MAX_LEAF_BLOCKS * 8];
+        let mut depth = 1;
+        stack[0] = binary;
+        while depth > 0 {
+            depth -= 1;
+            let n = &nodes[stack[depth]];
+            if n.is_leaf() {
+                ids[n.first as usize..(n.first + n.count) as usize]
+                    .iter()
+                    .for_each(|&id| push(id));
+            } else {
+                stack[depth] = n.first as usize + 1;
+                stack[depth + 1] = n.first as usize;
+                depth += 2;
+            }
+        }
+        if lanes > 0 {
+            out[next] = TriPacket::pack(&lane_buf[..lanes]);
+        }
+    }
+
+    /// Fills `t` one node at a time in the layout's order; returns the depth of its deepest node.
+    fn fill_sequential(&self, t: Target<'_, W, P>) -> u32 {
+        let (mut next_node, mut next_block) = (0usize, 0usize);
+        let mut deepest = t.depth;
+        // (binary node, its slot in `t.below`, or `None` for `t.node`, depth)
+        let mut stack = vec![(t.binary, None, t.depth)];
+        while let Some((binary, slot, depth)) = stack.pop() {
+            deepest = deepest.max(depth);
+            let first_child = t.base + next_node as u32;
+            let first_block = t.first_block + next_block as u32;
+            let (node, interior, len, used) = self.make_node(
+                binary,
+                first_child,
+                &mut t.blocks[next_block..],
+                first_block,
+            );
+            next_block += used;
+            match slot {
+                None => *t.node = node,
+                Some(s) => t.below[s] = node,
+            }
+            for &c in &interior[..len] {
+                stack.push((c, Some(next_node), depth + 1));
+                next_node += 1;
+            }
+        }
+        deepest
+    }
+
+    /// Fills `t`, splitting large subtrees near the root into parallel tasks over their own runs.
+    fn fill(&self, t: Target<'_, W, P>, level: u32) -> u32 {
+        if level >= PARALLEL_LEVELS || self.plan.get(t.binary).blocks < MIN_PARALLEL_BLOCKS {
+            return self.fill_sequential(t);
+        }
+        let (node, interior, len, used) = self.make_node(t.binary, t.base, t.blocks, t.first_block);
+        *t.node = node;
+        let (slots, mut below) = t.below.split_at_mut(len);
+        let mut blocks = &mut t.blocks[used..];
+        let (mut base, mut first_block) = (t.base + len as u32, t.first_block + used as u32);
+        // The last interior child's run comes first.
+        let mut tasks = Vec::with_capacity(len);
+        for (slot, &c) in slots.iter_mut().zip(&interior[..len]).rev() {
+            let d = self.plan.get(c);
+            let (own_below, rest) = std::mem::take(&mut below).split_at_mut(d.nodes_below as usize);
+            let (own_blocks, rest_blocks) =
+                std::mem::take(&mut blocks).split_at_mut(d.blocks as usize);
+            tasks.push(Target {
+                binary: c,
+                node: slot,
+                below: own_below,
+                base,
+                blocks: own_blocks,
+                first_block,
+                depth: t.depth + 1,
+            });
+            (below, blocks) = (rest, rest_blocks);
+            base += d.nodes_below;
+            first_block += d.blocks;
+        }
+        self.fill_all(tasks, level + 1).max(t.depth)
+    }
+
+    /// [`Self::fill`] of every task, in parallel; the deepest depth.
+    fn fill_all(&self, mut tasks: Vec<Target<'_, W, P>>, level: u32) -> u32 {
+        if tasks.len() <= 1 {
+            return tasks.pop().map_or(0, |t| self.fill(t, level));
+        }
+        let second = tasks.split_off(tasks.len() / 2);
+        let (a, b) = join(
+            || self.fill_all(tasks, level),
+            || self.fill_all(second, level),
+        );
+        a.max(b)
     }
 }
 
@@ -130,44 +369,44 @@ pub(crate) fn collapse<const W: usize, const P: usize>(
     bvh: &Bvh,
     mesh: &TriangleMesh,
 ) -> Collapsed<W, P> {
-    let mut out = Collapsed {
-        nodes: Vec::new(),
-        packets: Vec::new(),
+    if bvh.is_empty() {
+        return Collapsed {
+            nodes: Vec::new(),
+            packets: Vec::new(),
+            depth: 0,
+        };
+    }
+    let plan = Plan {
+        slots: (0..bvh.nodes().len()).map(|_| Default::default()).collect(),
+    };
+    plan_subtree::<W, P>(&plan, bvh, 0, 0);
+    let c = Collapser::<W, P> { bvh, mesh, plan };
+    let root = c.plan.get(0);
+    let mut packets = vec![TriPacket::pack(&[]); root.blocks as usize];
+    let mut nodes = vec![WideNode::empty(); 1 + root.nodes_below as usize];
+    if root.as_leaf {
+        c.pack_leaf(0, &mut packets);
+        nodes[0].set(0, &bvh.nodes()[0].bounds(), 0, root.blocks);
+        return Collapsed {
+            nodes,
+            packets,
+            depth: 0,
+        };
+    }
+    let (node, below) = nodes.split_first_mut().expect("one node at least");
+    let target = Target {
+        binary: 0,
+        node,
+        below,
+        base: 1,
+        blocks: &mut packets,
+        first_block: 0,
         depth: 0,
     };
-    if bvh.is_empty() {
-        return out;
+    let depth = c.fill(target, 0);
+    Collapsed {
+        nodes,
+        packets,
+        depth,
     }
-    let plan = plan::<W, P>(bvh);
-    let mut tris = Vec::new();
-    let mut emit_leaf = |packets: &mut Vec<TriPacket<P>>, binary: usize| {
-        subtree_triangles(bvh, mesh, binary, &mut tris);
-        let first = packets.len() as u32;
-        packets.extend(tris.chunks(P).map(TriPacket::pack));
-        (first, packets.len() as u32 - first)
-    };
-    out.nodes.push(WideNode::empty());
-    if plan.as_leaf[0] {
-        let (first, count) = emit_leaf(&mut out.packets, 0);
-        out.nodes[0].set(0, &plan.bounds[0], first, count);
-        return out;
-    }
-    // (binary node, its wide node, depth), depth first so a subtree's nodes sit together.
-    let mut stack = vec![(0usize, 0usize, 0u32)];
-    while let Some((binary, wide, depth)) = stack.pop() {
-        out.depth = out.depth.max(depth);
-        let (children, len) = plan.children::<W>(bvh, binary);
-        for (lane, &c) in children[..len].iter().enumerate() {
-            if plan.as_leaf[c] {
-                let (first, count) = emit_leaf(&mut out.packets, c);
-                out.nodes[wide].set(lane, &plan.bounds[c], first, count);
-            } else {
-                let index = out.nodes.len();
-                out.nodes.push(WideNode::empty());
-                out.nodes[wide].set(lane, &plan.bounds[c], index as u32, 0);
-                stack.push((c, index, depth + 1));
-            }
-        }
-    }
-    out
 }
