@@ -96,17 +96,26 @@ impl Plan {
         let nodes = bvh.nodes();
         let first = nodes[node].first as usize;
         let mut set = [0usize; W];
-        set[0] = first;
-        set[1] = first + 1;
+        // Each child's area when it can be opened, `None` for a leaf: computed once per child.
+        let mut openable = [None; W];
+        let entry = |c: usize| (!self.is_leaf(c)).then(|| half_area(bvh, c));
+        (set[0], set[1]) = (first, first + 1);
+        (openable[0], openable[1]) = (entry(first), entry(first + 1));
         let mut len = 2;
         while len < W {
-            let widest = (0..len)
-                .filter(|&i| !self.is_leaf(set[i]))
-                .max_by(|&a, &b| half_area(bvh, set[a]).total_cmp(&half_area(bvh, set[b])));
-            let Some(i) = widest else { break };
+            // The largest area, the last of equals (as `Iterator::max_by`).
+            let mut widest: Option<(usize, f32)> = None;
+            for (i, area) in openable[..len].iter().enumerate() {
+                if let Some(a) = *area {
+                    if widest.is_none_or(|(_, w)| a.total_cmp(&w).is_ge()) {
+                        widest = Some((i, a));
+                    }
+                }
+            }
+            let Some((i, _)) = widest else { break };
             let opened = nodes[set[i]].first as usize;
-            set[i] = opened;
-            set[len] = opened + 1;
+            (set[i], set[len]) = (opened, opened + 1);
+            (openable[i], openable[len]) = (entry(opened), entry(opened + 1));
             len += 1;
         }
         (set, len)
