@@ -64,6 +64,29 @@ pub(crate) fn map_into<T: Sync, R: Send>(
     }
 }
 
+/// `f(i)` for every `i` in `0..len`, in order; in parallel, at least `min_len` indices at a time,
+/// when the `parallel` feature is on.
+pub(crate) fn map_indices<R: Send>(
+    len: usize,
+    min_len: usize,
+    f: impl Fn(usize) -> R + Sync + Send,
+) -> Vec<R> {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..len)
+            .into_par_iter()
+            .with_min_len(min_len.max(1))
+            .map(f)
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        let _ = min_len;
+        (0..len).map(f).collect()
+    }
+}
+
 /// `f` of every item, in order; in parallel when the `parallel` feature is on. Each result depends only
 /// on its item, so the output does not depend on the thread count.
 pub(crate) fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {

@@ -12,15 +12,18 @@ use glam::{Vec3A, Vec3Swizzles};
 use super::partition::{partition_by, partition_into, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
 use super::small_sweep;
+#[cfg(feature = "parallel")]
+use super::top_down::PARALLEL_PASS_CHUNK;
 use super::top_down::{Decision, NodeInfo, SplitRule};
 use super::BuildConfig;
 use crate::float::{max_num, min_num};
 
 pub(crate) const MAX_BINS: usize = 32;
 
-/// Nodes with at least this many primitives are binned by several threads.
+/// Nodes with at least this many primitives are binned by several threads, in runs of at least
+/// [`PARALLEL_PASS_CHUNK`]: a scene's root over thousands of instances is binned by both threads.
 #[cfg(feature = "parallel")]
-const PARALLEL_BINNING_MIN: usize = 1 << 16;
+const PARALLEL_BINNING_MIN: usize = 2 * PARALLEL_PASS_CHUNK;
 
 /// A box and a primitive count, in SIMD registers: the bins here and the exact sweep's running bounds.
 #[derive(Clone, Copy)]
@@ -117,10 +120,32 @@ impl BinMap {
             .map(|f| (f.to_bits() as usize) & (MAX_BINS - 1))
     }
 
-    /// The bin on one axis, computed exactly as [`BinMap::bins`] does.
+    /// The map of one axis, which gives the bins that [`BinMap::bins`] gives on it.
+    fn on_axis(&self, axis: usize) -> AxisMap {
+        AxisMap {
+            origin: self.origin[axis],
+            scale: self.scale[axis],
+            last: self.last,
+            axis,
+        }
+    }
+}
+
+/// [`BinMap`] on one axis, its numbers taken out of the vectors once for a whole partition.
+#[derive(Clone, Copy)]
+struct AxisMap {
+    origin: f32,
+    scale: f32,
+    last: f32,
+    axis: usize,
+}
+
+impl AxisMap {
+    /// The primitive's bin, computed exactly as [`BinMap::bins`] does.
     #[inline(always)]
-    fn bin(&self, c: f32, axis: usize) -> usize {
-        let shifted = (c - self.origin[axis]) * self.scale[axis] - 0.5;
+    fn bin(&self, p: &PrimRef) -> usize {
+        let c: &[f32; 3] = p.centroid.as_ref();
+        let shifted = (c[self.axis] - self.origin) * self.scale - 0.5;
         let clamped = min_num(max_num(shifted, 0.0), self.last);
         ((clamped + ROUNDING_MAGIC).to_bits() as usize) & (MAX_BINS - 1)
     }
@@ -180,16 +205,14 @@ impl BinnedSplit {
 
     /// Moves the primitives left of the boundary to the front.
     pub fn partition(&self, prims: &mut [PrimRef]) -> Option<Partition> {
-        let (map, axis) = (&self.map, self.axis);
-        partition_by(prims, |p| map.bin(p.centroid[axis], axis) < self.boundary)
+        let map = self.map.on_axis(self.axis);
+        partition_by(prims, |p| map.bin(p) < self.boundary)
     }
 
     /// The same split written from `src` into `dst`, without branches ([`partition_into`]).
     pub fn partition_into(&self, src: &[PrimRef], dst: &mut [PrimRef]) -> Option<Partition> {
-        let (map, axis) = (&self.map, self.axis);
-        partition_into(src, dst, |p| {
-            map.bin(p.centroid[axis], axis) < self.boundary
-        })
+        let map = self.map.on_axis(self.axis);
+        partition_into(src, dst, |p| map.bin(p) < self.boundary)
     }
 }
 
@@ -212,7 +235,7 @@ fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
     if prims.len() >= PARALLEL_BINNING_MIN {
         use rayon::prelude::*;
         let merged = prims
-            .par_chunks(1 << 14)
+            .par_chunks(PARALLEL_PASS_CHUNK.max(prims.len() / 64))
             .map(|chunk| {
                 let mut own = Box::<Bins>::default();
                 bin_run(map, chunk, &mut own);

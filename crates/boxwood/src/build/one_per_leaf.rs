@@ -9,12 +9,10 @@
 //! exact sweep gains), and the smallest try every split. A binned split is written into a second buffer
 //! without branches; the children then partition back into the first.
 
-use bytemuck::Zeroable;
-
 use super::binned_sah::{Bin, BinnedSplit, Bins};
 use super::partition::{count_median, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
-use super::top_down::{prim_refs, run_bounds, PARALLEL_SUBTREE_MIN};
+use super::top_down::{prim_refs, run_bounds, PARALLEL_PASS_CHUNK};
 use super::BuildConfig;
 use crate::{parallel, Aabb, Bvh, Node};
 use glam::Vec3;
@@ -28,24 +26,25 @@ pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) ->
         return Bvh::default();
     }
     let mut prims = prim_refs(boxes, centroids);
-    let mut spare = prims.clone();
-    let mut prim_indices = vec![0; n];
+    let mut spare = parallel::map_indices(n, PARALLEL_PASS_CHUNK, |i| prims[i]);
     let bounds = run_bounds(&prims);
-    let mut nodes = vec![Node::zeroed(); 2 * n - 1];
-    let (root, descendants) = nodes.split_at_mut(1);
-    let task = Task {
-        prims: &mut prims,
-        spare: &mut spare,
-        ids: &mut prim_indices,
-        first: 0,
-        bounds,
-        depth: 0,
-        slots: descendants,
-        slot_base: 1,
-    };
-    let (root_node, depth) = subtree(config, &mut Bins::default(), task);
-    root[0] = root_node;
-    Bvh::from_parts_unchecked(nodes, prim_indices, depth)
+    // Nodes are written where they stay: no node array to copy into the tree afterwards.
+    Bvh::from_node_writer(2 * n - 1, vec![0; n], |nodes, prim_indices| {
+        let (root, descendants) = nodes.split_at_mut(1);
+        let task = Task {
+            prims: &mut prims,
+            spare: &mut spare,
+            ids: prim_indices,
+            first: 0,
+            bounds,
+            depth: 0,
+            slots: descendants,
+            slot_base: 1,
+        };
+        let (root_node, depth) = node(config, &mut Bins::default(), task);
+        root[0] = root_node;
+        depth
+    })
 }
 
 /// A subtree to build: its primitives, as much room again to partition them into, the slice of the
@@ -67,7 +66,18 @@ fn bin_count(n: usize, max: usize) -> usize {
     (n / 2).clamp(2, max)
 }
 
-/// Builds a subtree into its slots; returns its root node and the depth of its deepest leaf.
+/// Builds a subtree into its slots; returns its root node and the depth of its deepest leaf. Half of
+/// all nodes are leaves: they are made here, without the call that a larger subtree costs.
+#[inline(always)]
+fn node(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
+    if let [prim] = task.prims {
+        task.ids[0] = prim.id;
+        return (Node::leaf(&task.bounds.bounds(), task.first, 1), task.depth);
+    }
+    subtree(config, bins, task)
+}
+
+/// [`node`] for a task of at least two primitives.
 fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     let Task {
         prims,
@@ -81,10 +91,6 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     } = task;
     let n = prims.len();
     let node_box = bounds.bounds();
-    if n == 1 {
-        ids[0] = prims[0].id;
-        return (Node::leaf(&node_box, first, 1), depth);
-    }
     let (partition, moved) = split(prims, spare, &bounds, depth, config, bins);
     // The children's primitives are where the split left them; the other buffer is their room.
     let (prims, spare) = if moved {
@@ -120,11 +126,11 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
     };
     let ((left, left_depth), (right, right_depth)) = if n >= PARALLEL_SUBTREE_MIN {
         parallel::join(
-            || subtree(config, bins, left),
-            || subtree(config, &mut Bins::default(), right),
+            || node(config, bins, left),
+            || node(config, &mut Bins::default(), right),
         )
     } else {
-        (subtree(config, bins, left), subtree(config, bins, right))
+        (node(config, bins, left), node(config, bins, right))
     };
     pair[0] = left;
     pair[1] = right;
@@ -133,6 +139,11 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
         left_depth.max(right_depth),
     )
 }
+
+/// Below this many primitives a subtree is built by one thread. Lower than the general driver's
+/// threshold: the subtrees of a scene's few thousand instances are small, and a binned split can send
+/// two thirds of them one way, which only finer tasks even out between the threads.
+const PARALLEL_SUBTREE_MIN: usize = 1024;
 
 /// Nodes of at most this many primitives try every split into two sides (1 for two primitives, 3 for
 /// three, 7 for four): about half the interior nodes, where binning three axes costs more than that.

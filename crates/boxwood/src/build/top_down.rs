@@ -79,25 +79,24 @@ pub(crate) fn build<R: SplitRule>(
 
 /// The builders' records of primitives `0..n`, in input order.
 pub(crate) fn prim_refs(boxes: &[Aabb], centroids: &[Vec3]) -> Vec<PrimRef> {
-    boxes
-        .iter()
-        .zip(centroids)
-        .enumerate()
-        .map(|(id, (b, c))| PrimRef {
-            min: b.min.into(),
-            max: b.max.into(),
-            centroid: *c,
-            id: id as u32,
-        })
-        .collect()
+    parallel::map_indices(boxes.len(), PARALLEL_PASS_CHUNK, |i| PrimRef {
+        min: boxes[i].min.into(),
+        max: boxes[i].max.into(),
+        centroid: centroids[i],
+        id: i as u32,
+    })
 }
+
+/// Primitives per task of the parallel passes over all primitives: small enough that a scene's
+/// thousands of instances are shared between threads.
+pub(crate) const PARALLEL_PASS_CHUNK: usize = 2048;
 
 pub(crate) fn run_bounds(prims: &[PrimRef]) -> RunBounds {
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
         prims
-            .par_chunks(1 << 14)
+            .par_chunks(PARALLEL_PASS_CHUNK.max(prims.len() / 64))
             .map(RunBounds::of)
             .reduce(|| RunBounds::EMPTY, |a, b| a.union(&b))
     }

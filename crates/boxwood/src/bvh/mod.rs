@@ -42,6 +42,12 @@ fn zeroed_lines(node_count: usize) -> Vec<CacheLine> {
     bytemuck::zeroed_vec(node_count.div_ceil(2) + 1)
 }
 
+/// The `node_count` nodes stored in `lines` (after the unused first half line).
+fn nodes_of(lines: &mut [CacheLine], node_count: usize) -> &mut [Node] {
+    let flat: &mut [Node] = bytemuck::cast_slice_mut(lines);
+    flat.get_mut(1..=node_count).unwrap_or(&mut [])
+}
+
 impl Bvh {
     /// Assembles a BVH from parts and checks it, returning every problem found.
     pub fn from_parts(nodes: Vec<Node>, prim_indices: Vec<u32>) -> Result<Self, Vec<Problem>> {
@@ -65,12 +71,13 @@ impl Bvh {
         }
     }
 
-    /// Used by builders that write their nodes in place: `write` fills all `node_count` nodes and
-    /// returns the depth. Saves the copy (and the fresh pages) of assembling from a node array.
+    /// Used by builders that write their nodes in place: `write` fills all `node_count` nodes (and may
+    /// write the primitive order too) and returns the depth. Saves the copy (and the fresh pages) of
+    /// assembling from a node array.
     pub(crate) fn from_node_writer(
         node_count: usize,
         prim_indices: Vec<u32>,
-        write: impl FnOnce(&mut [Node]) -> u32,
+        write: impl FnOnce(&mut [Node], &mut [u32]) -> u32,
     ) -> Self {
         let mut bvh = Self {
             lines: zeroed_lines(node_count),
@@ -78,7 +85,7 @@ impl Bvh {
             prim_indices,
             depth: 0,
         };
-        bvh.depth = write(bvh.nodes_mut());
+        bvh.depth = write(nodes_of(&mut bvh.lines, node_count), &mut bvh.prim_indices);
         bvh
     }
 
@@ -89,8 +96,7 @@ impl Bvh {
     }
 
     pub(crate) fn nodes_mut(&mut self) -> &mut [Node] {
-        let flat: &mut [Node] = bytemuck::cast_slice_mut(&mut self.lines);
-        flat.get_mut(1..=self.node_count).unwrap_or(&mut [])
+        nodes_of(&mut self.lines, self.node_count)
     }
 
     /// `prim_indices()[k]` is the original index of the primitive in BVH position `k`; a leaf covers the

@@ -9,6 +9,7 @@ mod deforming;
 mod geometry;
 mod inside;
 mod instance;
+mod instance_boxes;
 mod layout;
 mod mesh_bvh;
 mod proximity;

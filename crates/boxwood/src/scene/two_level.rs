@@ -5,6 +5,7 @@ use glam::Affine3A;
 use super::batch::BATCH_CHUNK;
 use super::custom::CustomPrimitives;
 use super::geometry::{Blas, CustomBlas, TriangleBlas};
+use super::instance_boxes::InstanceBoxes;
 use super::tlas::{Tlas, TlasEntry};
 use super::{GeometryId, Instance, InstanceId, SceneHit, Update, UpdatePolicy};
 use crate::{parallel, Aabb, BuildConfig, BuilderKind, Error, Ray, Transform, TriangleMesh};
@@ -303,24 +304,11 @@ impl Scene {
                 instance.transform.transform_aabb(object)
             })
         });
-        let mut ids = Vec::with_capacity(self.live_instances);
-        let mut boxes = Vec::with_capacity(self.live_instances);
-        let mut centroids = Vec::with_capacity(self.live_instances);
-        for (id, world) in world.into_iter().enumerate() {
-            if world.is_empty() {
-                continue;
-            }
-            if !world.is_finite() {
-                return Err(Error::InstanceBoxOverflow {
-                    instance: id as u32,
-                    min: world.min.to_array(),
-                    max: world.max.to_array(),
-                });
-            }
-            ids.push(id as u32);
-            boxes.push(world);
-            centroids.push(world.centroid());
-        }
+        let InstanceBoxes {
+            ids,
+            boxes,
+            centroids,
+        } = InstanceBoxes::gather(world)?;
         let mut report = CommitReport {
             tlas_rebuilt: true,
             geometry_updates: Vec::with_capacity(self.pending_updates.len()),

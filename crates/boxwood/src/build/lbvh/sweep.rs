@@ -180,7 +180,7 @@ pub(super) fn build(
     let mut records = bytemuck::zeroed_vec::<Node>(2 * n - 1);
     let root = sweep.range(0, n - 1, &mut records);
     let depth = root.height();
-    Bvh::from_node_writer(1 + root.descendants() as usize, prim_indices, |nodes| {
+    Bvh::from_node_writer(1 + root.descendants() as usize, prim_indices, |nodes, _| {
         let (root_slot, block) = nodes.split_at_mut(1);
         root_slot[0] = root.node(1);
         root.place(block, 1);
