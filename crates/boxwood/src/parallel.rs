@@ -78,3 +78,27 @@ pub(crate) fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> 
         items.iter().map(f).collect()
     }
 }
+
+/// `f(k, chunk)` for the `k`-th consecutive chunk of `chunk` items (the last may be shorter), in
+/// parallel when the `parallel` feature is on.
+pub(crate) fn for_each_chunk_mut<T: Send>(
+    items: &mut [T],
+    chunk: usize,
+    f: impl Fn(usize, &mut [T]) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        items
+            .par_chunks_mut(chunk.max(1))
+            .enumerate()
+            .for_each(|(k, c)| f(k, c));
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        items
+            .chunks_mut(chunk.max(1))
+            .enumerate()
+            .for_each(|(k, c)| f(k, c));
+    }
+}

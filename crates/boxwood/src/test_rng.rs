@@ -22,6 +22,17 @@ impl TestRng {
     pub fn vec3(&mut self) -> Vec3 {
         Vec3::new(self.signed(), self.signed(), self.signed())
     }
+
+    /// `n` boxes in a cube of side 200 with sizes spread over orders of magnitude, so that a SAH
+    /// collapses some subtrees into leaves and keeps others.
+    pub fn varied_boxes(&mut self, n: usize) -> Vec<Aabb> {
+        (0..n)
+            .map(|_| {
+                let c = self.vec3() * 100.0;
+                Aabb::new(c, c + (self.vec3().abs() * 3.0).powf(4.0))
+            })
+            .collect()
+    }
 }
 
 /// A ray, two boxes and a distance limit, with zero and negative-zero direction components and

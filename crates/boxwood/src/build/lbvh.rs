@@ -170,23 +170,62 @@ const PARALLEL_MIN: usize = 4096;
 /// the kernel maps lazily: filling a fresh array first would double its page faults, a cost that
 /// rivals the whole pass.
 #[derive(Clone, Copy, Zeroable)]
-struct Summary {
+pub(super) struct Summary {
     min: Vec3,
     max: Vec3,
-    /// First sorted position and number of primitives below.
+    /// First sorted position (the first of the subtree's positions where they are a range, as in the
+    /// radix tree) and number of primitives below.
     first: u32,
-    count: u32,
+    pub count: u32,
     /// Nodes of the subtree once collapsed subtrees are leaves.
-    nodes: u32,
+    pub nodes: u32,
     /// SAH cost of the subtree, unnormalised (half areas, not divided by the root's).
     cost: f64,
     /// The subtree becomes one leaf.
-    collapse: bool,
+    pub collapse: bool,
 }
 
 impl Summary {
-    fn bounds(&self) -> Aabb {
+    pub fn bounds(&self) -> Aabb {
         Aabb::new(self.min, self.max)
+    }
+
+    /// The single primitive at sorted position `pos`.
+    pub fn leaf(bounds: &Aabb, pos: u32, config: &BuildConfig) -> Summary {
+        Summary {
+            min: bounds.min,
+            max: bounds.max,
+            first: pos,
+            count: 1,
+            nodes: 1,
+            cost: config.sah.intersection as f64 * half_area(bounds),
+            collapse: true,
+        }
+    }
+
+    /// The parent of `left` and `right`: one leaf over both if it holds at most `max_leaf_size`
+    /// primitives and the SAH says that costs no more than the subtree.
+    pub fn parent(left: &Summary, right: &Summary, config: &BuildConfig) -> Summary {
+        let (c_t, c_i) = (config.sah.traversal as f64, config.sah.intersection as f64);
+        let bounds = left.bounds().union(&right.bounds());
+        let count = left.count + right.count;
+        let area = half_area(&bounds);
+        let split_cost = c_t * area + left.cost + right.cost;
+        let leaf_cost = c_i * count as f64 * area;
+        let collapse = count <= config.max_leaf_size && leaf_cost <= split_cost;
+        Summary {
+            min: bounds.min,
+            max: bounds.max,
+            first: left.first,
+            count,
+            nodes: if collapse {
+                1
+            } else {
+                1 + left.nodes + right.nodes
+            },
+            cost: if collapse { leaf_cost } else { split_cost },
+            collapse,
+        }
     }
 }
 
@@ -204,16 +243,7 @@ struct Context<'a> {
 
 impl Context<'_> {
     fn leaf(&self, pos: u32) -> Summary {
-        let bounds = self.sorted_boxes[pos as usize];
-        Summary {
-            min: bounds.min,
-            max: bounds.max,
-            first: pos,
-            count: 1,
-            nodes: 1,
-            cost: self.config.sah.intersection as f64 * half_area(&bounds),
-            collapse: true,
-        }
+        Summary::leaf(&self.sorted_boxes[pos as usize], pos, self.config)
     }
 
     /// Summarises internal node `k`, which covers sorted positions `lo ..= hi`, and its descendants.
@@ -245,25 +275,7 @@ impl Context<'_> {
         } else {
             (left(), right())
         };
-        let (c_t, c_i) = (
-            self.config.sah.traversal as f64,
-            self.config.sah.intersection as f64,
-        );
-        let bounds = ls.bounds().union(&rs.bounds());
-        let count = ls.count + rs.count;
-        let area = half_area(&bounds);
-        let split_cost = c_t * area + ls.cost + rs.cost;
-        let leaf_cost = c_i * count as f64 * area;
-        let collapse = count <= self.config.max_leaf_size && leaf_cost <= split_cost;
-        let s = Summary {
-            min: bounds.min,
-            max: bounds.max,
-            first: ls.first,
-            count,
-            nodes: if collapse { 1 } else { 1 + ls.nodes + rs.nodes },
-            cost: if collapse { leaf_cost } else { split_cost },
-            collapse,
-        };
+        let s = Summary::parent(&ls, &rs, self.config);
         out[k as usize - base] = s;
         s
     }
