@@ -262,7 +262,8 @@ fn ploc_is_close_to_binned_sah_on_real_meshes() {
         eprintln!(
             "{name}: SAH cost binned SAH {sah:.2}, LBVH {lbvh:.2}, PLOC {p:.2}, HLBVH {h:.2}"
         );
-        assert!(p <= 1.11 * sah, "{name}: PLOC {p} binned SAH {sah}");
+        // Issue 4's target: within 10 % of the binned SAH.
+        assert!(p < 1.10 * sah, "{name}: PLOC {p} binned SAH {sah}");
         assert!(
             p < lbvh && h < lbvh,
             "{name}: PLOC {p} HLBVH {h} LBVH {lbvh}"

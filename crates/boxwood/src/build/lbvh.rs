@@ -52,7 +52,12 @@ pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) ->
 /// The 63-bit Morton codes of the centroids in increasing order, and the primitive of each (ties in
 /// index order).
 pub(super) fn morton_order(centroids: &[Vec3]) -> (Vec<u64>, Vec<u32>) {
-    let mut codes = morton::morton63(centroids, &morton::centroid_bounds(centroids));
+    morton_order_within(centroids, &morton::centroid_bounds(centroids))
+}
+
+/// [`morton_order`] with the codes quantised over `bounds` (finite, containing the centroids).
+pub(super) fn morton_order_within(centroids: &[Vec3], bounds: &Aabb) -> (Vec<u64>, Vec<u32>) {
+    let mut codes = morton::morton63(centroids, bounds);
     let prim_indices = radix_sort::sort(&mut codes);
     (codes, prim_indices)
 }

@@ -1,6 +1,7 @@
 //! Any binary tree over Morton-sorted primitives, renumbered so that the LBVH's layout pass
 //! ([`super::lbvh::layout`]) lays it out: that pass collapses the subtrees the SAH prefers as leaves
-//! and writes the canonical node array, and PLOC and HLBVH reuse it instead of writing their own.
+//! and writes the canonical node array, and HLBVH reuses it instead of writing its own (PLOC lays its
+//! tree out in one pass of its own, `ploc/layout.rs`, whose tests compare it with this one).
 //!
 //! The layout wants leaves in depth-first order and internal nodes in Karras's numbering: the root is
 //! 0, and a node over positions `lo ..= hi` split after `g` has its children numbered `g` (the left
