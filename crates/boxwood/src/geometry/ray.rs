@@ -96,12 +96,15 @@ impl Ray {
 
     /// True when every query on this ray is well defined: finite origin, finite non-zero direction, and a
     /// `t` range that is not NaN. Queries on other rays report a miss; batch front-ends reject them.
+    #[inline]
     pub fn is_valid(&self) -> bool {
-        self.origin.is_finite()
-            && self.direction.is_finite()
-            && self.direction != Vec3::ZERO
-            && !self.t_min.is_nan()
-            && !self.t_max.is_nan()
+        // `x - x` is zero for a finite `x` and NaN otherwise, so one sum checks all six components
+        // (and `&` rather than `&&` takes no branch per test): every query pays this once.
+        let (o, d) = (self.origin, self.direction);
+        ((o - o) + (d - d) == Vec3::ZERO)
+            & (d != Vec3::ZERO)
+            & !self.t_min.is_nan()
+            & !self.t_max.is_nan()
     }
 
     /// Entry and exit distances of the ray through a box, clipped to `[t_min, t_max]`, or `None`.

@@ -29,20 +29,22 @@ impl WatertightRay {
     pub fn new(ray: &Ray) -> Self {
         let d = ray.direction;
         let a = d.abs();
-        let kz = if a.x >= a.y && a.x >= a.z {
-            0
+        // The direction's components in the order (kx, ky, kz) with kx = kz + 1 and ky = kz + 2 (mod
+        // 3), spelt out per case: indexing by a computed axis costs every query a few dozen
+        // instructions.
+        let (kz, [dx, dy, dz]) = if a.x >= a.y && a.x >= a.z {
+            (0, [d.y, d.z, d.x])
         } else if a.y >= a.z {
-            1
+            (1, [d.z, d.x, d.y])
         } else {
-            2
+            (2, [d.x, d.y, d.z])
         };
-        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
         Self {
             origin: ray.origin,
             kz,
-            sx: d[kx] / d[kz],
-            sy: d[ky] / d[kz],
-            sz: 1.0 / d[kz],
+            sx: dx / dz,
+            sy: dy / dz,
+            sz: 1.0 / dz,
         }
     }
 }

@@ -52,29 +52,6 @@ impl<const N: usize> InlineStack<N> {
     }
 
     #[inline(always)]
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// Sorts the entries from position `from` to the top by decreasing `t_near`, so the nearest pops
-    /// first (insertion sort: a wide node pushes at most a few).
-    #[inline(always)]
-    pub fn sort_top_nearest_last(&mut self, from: usize) {
-        let len = self.len;
-        let top = &mut self.buffer()[from..len];
-        for i in 1..top.len() {
-            // SAFETY: entries below `len` were written by `push_if`.
-            let e = unsafe { top[i].assume_init() };
-            let mut j = i;
-            while j > 0 && unsafe { top[j - 1].assume_init() }.t_near < e.t_near {
-                top[j] = top[j - 1];
-                j -= 1;
-            }
-            top[j] = MaybeUninit::new(e);
-        }
-    }
-
-    #[inline(always)]
     fn buffer(&mut self) -> &mut [MaybeUninit<Entry>] {
         if self.heap.is_empty() {
             &mut self.inline

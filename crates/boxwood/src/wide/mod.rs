@@ -6,7 +6,7 @@
 //! - `node.rs`, `packet.rs`: the node and the triangle block, and the block's watertight test;
 //! - `lanes.rs`, `lanes_x86.rs`: the vector operations, scalar (the reference) and on x86 registers;
 //! - `simd.rs`: which path runs ([`SimdPath`], the [`SIMD_ENV`] override);
-//! - `traverse.rs`: closest and any hit, written once over the lane types;
+//! - `traverse.rs`: closest and any hit, written once over the lane types; `stack.rs`: its stack;
 //! - `point_tree.rs`, `point.rs`: the closest-point tree (triangles four to a block with precomputed
 //!   normals and barycentric rows) and its query (box distances and a triangle filter in SIMD);
 //! - `tree.rs`: [`WideBvh`], [`Bvh4`], [`Bvh8`].
@@ -25,6 +25,7 @@ mod point;
 mod point_tree;
 mod refit;
 mod simd;
+mod stack;
 mod traverse;
 mod tree;
 

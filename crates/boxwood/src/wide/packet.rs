@@ -162,8 +162,11 @@ pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize, const KZ: usize>(
     if exact != 0 {
         (u, v, w) = edges_in_f64::<S, P>(exact, [ax, ay, bx, by, cx, cy], [u, v, w]);
     }
-    let negative = S::lt(u, zero) | S::lt(v, zero) | S::lt(w, zero);
-    let positive = S::lt(zero, u) | S::lt(zero, v) | S::lt(zero, w);
+    // The scalar test's "some edge function negative and some positive", as the sign of the smallest and
+    // the largest. A lane with a NaN edge function may answer otherwise, but its `det` and `t` are NaN,
+    // so it misses either way.
+    let negative = S::lt(S::min(S::min(u, v), w), zero);
+    let positive = S::lt(zero, S::max(S::max(u, v), w));
     let det = S::add(S::add(u, v), w);
     let t_scaled = S::add(
         S::add(S::mul(u, S::mul(ray.sz, az)), S::mul(v, S::mul(ray.sz, bz))),

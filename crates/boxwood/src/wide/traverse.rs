@@ -4,13 +4,10 @@
 use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
+use super::stack::{with_stack, WideStack};
 use crate::geometry::{TriangleHit, WatertightRay};
-use crate::prefetch::prefetch;
-use crate::query::{Entry, InlineStack};
+use crate::query::Entry;
 use crate::Ray;
-
-/// Entries held without allocating: enough for a BVH8 of depth 18 or a BVH4 of depth 42.
-const STACK_INLINE: usize = 128;
 
 /// A ray's constants for the node test, broadcast to every lane: per axis the origin, the reciprocal
 /// direction for the near planes and the widened one for the far planes (as [`Ray::slab`]), and which
@@ -49,7 +46,10 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
     t_max: f32,
 ) -> (u32, S::F) {
     let dist = |row: usize, axis: usize, scale: S::F| {
-        S::mul(S::sub(S::load(&node.bounds[row]), ray.origin[axis]), scale)
+        debug_assert!(row < 6);
+        // SAFETY: `NodeRay::new` makes every row index 0 to 5.
+        let plane = unsafe { node.bounds.get_unchecked(row) };
+        S::mul(S::sub(S::load(plane), ray.origin[axis]), scale)
     };
     let t_near = S::max(
         dist(ray.near[0], 0, ray.inv[0]),
@@ -75,7 +75,7 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
 /// occlusion traversal does, since any hit ends the search wherever it lies.
 ///
 /// # Safety
-/// The CPU must support `S`.
+/// The CPU must support `S`; `nodes` must not be empty and the ray must be valid ([`Ray::is_valid`]).
 #[inline(always)]
 unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
     nodes: &[WideNode<W>],
@@ -84,92 +84,125 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
     ray: &Ray,
     mut leaf: impl FnMut(u32, u32) -> (bool, f32),
 ) {
-    if nodes.is_empty() || !ray.is_valid() {
-        return;
-    }
+    debug_assert!(!nodes.is_empty() && ray.is_valid());
     let node_ray = NodeRay::new::<S, W>(ray);
     let mut t_max = ray.t_max;
     // Each level leaves at most W - 1 siblings behind.
-    let mut stack = InlineStack::<STACK_INLINE>::with_capacity((depth as usize + 1) * (W - 1) + 2);
-    let mut node = 0usize;
-    'nodes: loop {
-        let n = &nodes[node];
-        let (mut mask, t_near) = test_node::<S, W>(n, &node_ray, t_max);
-        let mut next = None;
-        // Every hit child's memory is asked for as soon as it is known: a child pushed for later has
-        // arrived when it pops (about a third faster on dragon, whose tree is far bigger than the cache).
-        let child = |lane: u32, t_near: f32| {
-            let (node, count) = (n.child[lane as usize], n.count[lane as usize]);
-            if count == 0 {
-                prefetch(nodes, node as usize);
-            } else {
-                prefetch(leaves, node as usize);
-            }
-            Entry {
-                node,
-                count,
-                t_near,
-            }
+    let needed = (depth as usize + 1) * (W - 1) + 2;
+    with_stack(needed, |stack| {
+        let mut cur = Entry {
+            node: 0,
+            count: 0,
+            t_near: f32::NEG_INFINITY,
         };
-        if mask != 0 && !NEAREST_FIRST {
-            next = Some(child(mask.trailing_zeros(), f32::NEG_INFINITY));
-            mask &= mask - 1;
-            while mask != 0 {
-                stack.push_if(child(mask.trailing_zeros(), f32::NEG_INFINITY), true);
-                mask &= mask - 1;
-            }
-        } else if mask != 0 {
-            let t = S::store(t_near);
-            let entry = |lane: u32| child(lane, t[lane as usize]);
-            let first = entry(mask.trailing_zeros());
-            mask &= mask - 1;
-            if mask == 0 {
-                next = Some(first);
-            } else if mask & (mask - 1) == 0 {
-                let second = entry(mask.trailing_zeros());
-                let (near, far) = if second.t_near < first.t_near {
-                    (second, first)
-                } else {
-                    (first, second)
-                };
-                stack.push_if(far, true);
-                next = Some(near);
-            } else {
-                let from = stack.len();
-                stack.push_if(first, true);
-                while mask != 0 {
-                    stack.push_if(entry(mask.trailing_zeros()), true);
-                    mask &= mask - 1;
-                }
-                stack.sort_top_nearest_last(from);
-            }
-        }
         loop {
-            let e = match next.take() {
-                Some(e) => e,
-                None => match stack.pop() {
-                    Some(e) if e.t_near <= t_max => e,
-                    Some(_) => continue,
+            if cur.count == 0 {
+                debug_assert!((cur.node as usize) < nodes.len());
+                // SAFETY: the collapse only writes child indices of nodes and blocks that exist.
+                let n = unsafe { nodes.get_unchecked(cur.node as usize) };
+                let (mut mask, t_near) = test_node::<S, W>(n, &node_ray, t_max);
+                if mask != 0 {
+                    let child = |lane: u32, t_near: f32| Entry {
+                        node: n.child[lane as usize],
+                        count: n.count[lane as usize],
+                        t_near,
+                    };
+                    // SAFETY (the pushes): a node pushes at most W - 1 entries more than it pops,
+                    // and only the nodes on the path from the root to the current one have entries
+                    // on the stack.
+                    let push = |stack: &mut WideStack<'_>, e: Entry| {
+                        prefetch_entry(nodes, leaves, &e);
+                        stack.push(e);
+                    };
+                    if !NEAREST_FIRST {
+                        cur = child(mask.trailing_zeros(), f32::NEG_INFINITY);
+                        mask &= mask - 1;
+                        while mask != 0 {
+                            push(stack, child(mask.trailing_zeros(), f32::NEG_INFINITY));
+                            mask &= mask - 1;
+                        }
+                        continue;
+                    }
+                    let t = S::store(t_near);
+                    let entry = |lane: u32| child(lane, t[lane as usize]);
+                    let first = entry(mask.trailing_zeros());
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        cur = first;
+                        continue;
+                    }
+                    if mask & (mask - 1) == 0 {
+                        let second = entry(mask.trailing_zeros());
+                        let (near, far) = if second.t_near < first.t_near {
+                            (second, first)
+                        } else {
+                            (first, second)
+                        };
+                        push(stack, far);
+                        cur = near;
+                        continue;
+                    }
+                    let from = stack.len();
+                    push(stack, first);
+                    while mask != 0 {
+                        push(stack, entry(mask.trailing_zeros()));
+                        mask &= mask - 1;
+                    }
+                    stack.sort_top_nearest_last(from);
+                }
+            } else {
+                let (stop, limit) = leaf(cur.node, cur.count);
+                if stop {
+                    return;
+                }
+                t_max = limit;
+            }
+            cur = loop {
+                match stack.pop() {
+                    Some(e) if !NEAREST_FIRST || e.t_near <= t_max => break e,
+                    Some(_) => {}
                     None => return,
-                },
+                }
             };
-            if e.count == 0 {
-                node = e.node as usize;
-                continue 'nodes;
-            }
-            let (stop, limit) = leaf(e.node, e.count);
-            if stop {
-                return;
-            }
-            t_max = limit;
+        }
+    })
+}
+
+/// Asks for the memory of an entry pushed for later: every child visited later than its siblings is
+/// asked for as soon as it is known, so it has arrived when it pops (about a third faster on dragon,
+/// whose tree is far bigger than the cache). The child visited next is not: it is read at once.
+#[inline(always)]
+fn prefetch_entry<N, L>(nodes: &[N], leaves: &[L], e: &Entry) {
+    if e.count == 0 {
+        prefetch(nodes, e.node as usize);
+    } else {
+        prefetch(leaves, e.node as usize);
+    }
+}
+
+/// Asks for every cache line of `items[i]`, without a bounds check (a prefetch never faults).
+#[inline(always)]
+fn prefetch<T>(items: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let start = items.as_ptr().wrapping_add(i).cast::<i8>();
+        for offset in (0..std::mem::size_of::<T>()).step_by(64) {
+            // SAFETY: a prefetch never faults, whatever the address.
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                    start.wrapping_add(offset),
+                )
+            };
         }
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (items, i);
 }
 
 /// The closest hit (distance, barycentrics, mesh triangle) with node lanes `NS` and block lanes `TS`.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`.
+/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
 #[inline(always)]
 pub(crate) unsafe fn closest<
     NS: Simd<W>,
@@ -189,7 +222,7 @@ pub(crate) unsafe fn closest<
     let mut best: Option<(TriangleHit, u32)> = None;
     let mut t_max = ray.t_max;
     traverse::<NS, _, W, true>(nodes, packets, depth, ray, |first, count| {
-        for packet in &packets[first as usize..(first + count) as usize] {
+        for packet in blocks(packets, first, count) {
             let hits = test_block::<TS, P, KZ>(packet, &block_ray, t_min, TS::splat(t_max));
             if hits.mask != 0 {
                 let (lane, hit) = hits.nearest::<TS, P>();
@@ -205,7 +238,7 @@ pub(crate) unsafe fn closest<
 /// True when any triangle is hit; stops at the first block with a hit.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`.
+/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
 #[inline(always)]
 pub(crate) unsafe fn any<
     NS: Simd<W>,
@@ -224,10 +257,19 @@ pub(crate) unsafe fn any<
     let (t_min, t_max) = (TS::splat(ray.t_min), TS::splat(ray.t_max));
     let mut found = false;
     traverse::<NS, _, W, false>(nodes, packets, depth, ray, |first, count| {
-        found = packets[first as usize..(first + count) as usize]
+        found = blocks(packets, first, count)
             .iter()
             .any(|packet| test_block::<TS, P, KZ>(packet, &block_ray, t_min, t_max).mask != 0);
         (found, ray.t_max)
     });
     found
+}
+
+/// The blocks of a leaf.
+#[inline(always)]
+fn blocks<const P: usize>(packets: &[TriPacket<P>], first: u32, count: u32) -> &[TriPacket<P>] {
+    let range = first as usize..(first + count) as usize;
+    debug_assert!(range.end <= packets.len());
+    // SAFETY: the collapse writes leaves over blocks that exist.
+    unsafe { packets.get_unchecked(range) }
 }

@@ -132,8 +132,12 @@ where
     /// index of the triangle hit; `None` on a miss or an invalid ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<(TriangleHit, u32)> {
+        if self.nodes.is_empty() || !ray.is_valid() {
+            return None;
+        }
         let wray = WatertightRay::new(ray);
-        // SAFETY: `self.simd` passed `SimdPath::checked` (or `from_env`, which checks too).
+        // SAFETY: `self.simd` passed `SimdPath::checked` (or `from_env`, which checks too); the tree
+        // has nodes and the ray is valid.
         unsafe {
             match self.simd {
                 SimdPath::Scalar => self.closest::<Scalar, Scalar>(ray, &wray),
@@ -154,6 +158,9 @@ where
     /// True when any triangle is hit strictly between `ray.t_min` and `ray.t_max`.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
+        if self.nodes.is_empty() || !ray.is_valid() {
+            return false;
+        }
         let wray = WatertightRay::new(ray);
         // SAFETY: as in `intersect`.
         unsafe {

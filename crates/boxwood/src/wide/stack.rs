@@ -1,0 +1,123 @@
+//! The wide traversal's stack: a buffer sized once per ray from the tree's depth, so that pushes and
+//! pops need no capacity check and the length lives in a register (the generic [`InlineStack`], which
+//! checks, is about a sixth of the instructions of an occlusion ray on crytek_sponza).
+//!
+//! [`InlineStack`]: crate::query::InlineStack
+
+use std::marker::PhantomData;
+use std::mem::MaybeUninit;
+
+use crate::query::Entry;
+
+/// Entries held without allocating: enough for a BVH8 of depth 18 or a BVH4 of depth 42.
+const INLINE: usize = 128;
+
+/// A stack over a buffer that holds every entry the traversal can push.
+pub(super) struct WideStack<'a> {
+    base: *mut Entry,
+    len: usize,
+    #[cfg(debug_assertions)]
+    capacity: usize,
+    _buffer: PhantomData<&'a mut [MaybeUninit<Entry>]>,
+}
+
+impl WideStack<'_> {
+    /// Pushes `e`.
+    ///
+    /// # Safety
+    /// The stack must hold fewer entries than the `needed` it was made with.
+    #[inline(always)]
+    pub unsafe fn push(&mut self, e: Entry) {
+        #[cfg(debug_assertions)]
+        assert!(self.len < self.capacity, "wide traversal stack overflow");
+        self.base.add(self.len).write(e);
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    pub fn pop(&mut self) -> Option<Entry> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: every position below the old length was written by `push`.
+        Some(unsafe { self.base.add(self.len).read() })
+    }
+
+    #[inline(always)]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Sorts the entries from position `from` to the top by decreasing `t_near`, so the nearest pops
+    /// first (insertion sort: a wide node pushes at most a few).
+    #[inline(always)]
+    pub fn sort_top_nearest_last(&mut self, from: usize) {
+        debug_assert!(from <= self.len);
+        for i in from + 1..self.len {
+            // SAFETY: the entries `from .. len` were written by `push`.
+            unsafe {
+                let e = self.base.add(i).read();
+                let mut j = i;
+                while j > from && (*self.base.add(j - 1)).t_near < e.t_near {
+                    self.base.add(j).write(self.base.add(j - 1).read());
+                    j -= 1;
+                }
+                self.base.add(j).write(e);
+            }
+        }
+    }
+}
+
+/// Runs `f` with an empty stack that holds `needed` entries: on the machine stack when they fit (the
+/// buffer left uninitialised: kilobytes to clear for every ray otherwise), else on the heap.
+#[inline(always)]
+pub(super) fn with_stack<R>(needed: usize, f: impl FnOnce(&mut WideStack<'_>) -> R) -> R {
+    let mut inline = [const { MaybeUninit::<Entry>::uninit() }; INLINE];
+    let mut heap = Vec::new();
+    let buffer: &mut [MaybeUninit<Entry>] = if needed <= INLINE {
+        &mut inline
+    } else {
+        heap.resize(needed, MaybeUninit::uninit());
+        &mut heap
+    };
+    f(&mut WideStack {
+        base: buffer.as_mut_ptr().cast(),
+        len: 0,
+        #[cfg(debug_assertions)]
+        capacity: buffer.len(),
+        _buffer: PhantomData,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(node: u32, t_near: f32) -> Entry {
+        Entry {
+            node,
+            count: 0,
+            t_near,
+        }
+    }
+
+    #[test]
+    fn pops_in_reverse_and_sorts_the_top_nearest_last() {
+        for needed in [4, INLINE + 10] {
+            with_stack(needed, |s| {
+                // SAFETY: four pushes into a stack of at least four.
+                unsafe {
+                    s.push(entry(0, 0.5));
+                    s.push(entry(1, 3.0));
+                    s.push(entry(2, 1.0));
+                    s.push(entry(3, 2.0));
+                }
+                s.sort_top_nearest_last(1);
+                let order: Vec<u32> = std::iter::from_fn(|| s.pop()).map(|e| e.node).collect();
+                assert_eq!(order, [2, 3, 1, 0]);
+                assert_eq!(s.len(), 0);
+            });
+        }
+    }
+}
