@@ -3,18 +3,28 @@
 /// Asks for every cache line of `items[i]`: a no-op out of range and on other architectures.
 #[inline(always)]
 pub(crate) fn prefetch<T>(items: &[T], i: usize) {
-    #[cfg(target_arch = "x86_64")]
     if let Some(item) = items.get(i) {
-        let start = (item as *const T).cast::<i8>();
+        prefetch_at(item);
+    }
+}
+
+/// Asks for every cache line of the `T` at `at`, without a check: a prefetch never faults, so the address
+/// may lie anywhere (callers that know their index is valid save the bounds check). A no-op on other
+/// architectures.
+#[inline(always)]
+pub(crate) fn prefetch_at<T>(at: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let start = at.cast::<i8>();
         for offset in (0..std::mem::size_of::<T>()).step_by(64) {
-            // SAFETY: a prefetch never faults, and the address lies in a live element anyway.
+            // SAFETY: a prefetch never faults, whatever the address.
             unsafe {
                 std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                    start.add(offset),
+                    start.wrapping_add(offset),
                 )
             };
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (items, i);
+    let _ = at;
 }

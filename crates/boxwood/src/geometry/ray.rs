@@ -98,10 +98,10 @@ impl Ray {
     /// `t` range that is not NaN. Queries on other rays report a miss; batch front-ends reject them.
     #[inline]
     pub fn is_valid(&self) -> bool {
-        // `x - x` is zero for a finite `x` and NaN otherwise, so one sum checks all six components
+        // `0 * x` is zero for a finite `x` and NaN otherwise, so one sum checks all six components
         // (and `&` rather than `&&` takes no branch per test): every query pays this once.
         let (o, d) = (self.origin, self.direction);
-        ((o - o) + (d - d) == Vec3::ZERO)
+        (o * 0.0 + d * 0.0 == Vec3::ZERO)
             & (d != Vec3::ZERO)
             & !self.t_min.is_nan()
             & !self.t_max.is_nan()

@@ -6,6 +6,7 @@ use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
 use super::stack::{with_stack, WideStack};
 use crate::geometry::{TriangleHit, WatertightRay};
+use crate::prefetch::prefetch_at;
 use crate::query::Entry;
 use crate::Ray;
 
@@ -174,29 +175,10 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
 #[inline(always)]
 fn prefetch_entry<N, L>(nodes: &[N], leaves: &[L], e: &Entry) {
     if e.count == 0 {
-        prefetch(nodes, e.node as usize);
+        prefetch_at(nodes.as_ptr().wrapping_add(e.node as usize));
     } else {
-        prefetch(leaves, e.node as usize);
+        prefetch_at(leaves.as_ptr().wrapping_add(e.node as usize));
     }
-}
-
-/// Asks for every cache line of `items[i]`, without a bounds check (a prefetch never faults).
-#[inline(always)]
-fn prefetch<T>(items: &[T], i: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let start = items.as_ptr().wrapping_add(i).cast::<i8>();
-        for offset in (0..std::mem::size_of::<T>()).step_by(64) {
-            // SAFETY: a prefetch never faults, whatever the address.
-            unsafe {
-                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                    start.wrapping_add(offset),
-                )
-            };
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (items, i);
 }
 
 /// The closest hit (distance, barycentrics, mesh triangle) with node lanes `NS` and block lanes `TS`.
