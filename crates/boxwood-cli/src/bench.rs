@@ -63,6 +63,9 @@ pub struct BenchArgs {
     /// crytek_sponza when present, else spot) against the same scene flattened into one BVH.
     #[arg(long, value_name = "N")]
     pub instances: Option<usize>,
+    /// Trace runs of 64 coherent rays as packets (the others one by one) instead of ray by ray.
+    #[arg(long)]
+    pub packets: bool,
     /// Closest-point, sphere-overlap and mesh-vs-mesh queries near the surface (default mesh: dragon),
     /// with 1 and 2 threads, instead of the ray workload.
     #[arg(long)]
@@ -139,7 +142,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 let runs: Vec<TraceRun> = pools
                     .iter()
                     .map(|pool| {
-                        let run = harness::trace(&bvh, rays, query, args.passes, pool);
+                        let run = crate::packet_trace::trace(
+                            &bvh,
+                            rays,
+                            query,
+                            args.passes,
+                            pool,
+                            args.packets,
+                        );
                         bar.inc(1);
                         run
                     })
@@ -167,6 +177,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         v["nodes"] = json!(stats.nodes);
                         v["visits_per_ray"] = json!(round(per_ray.0));
                         v["tests_per_ray"] = json!(round(per_ray.1));
+                        v["packets"] = json!(args.packets);
                         println!("{v}");
                     }
                 }

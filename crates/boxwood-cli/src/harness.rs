@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::recipe::Recipe;
 
 /// Rays handed to a thread at a time (SPEC §5).
-const CHUNK: usize = 4096;
+pub const CHUNK: usize = 4096;
 
 /// Closest hit or any hit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

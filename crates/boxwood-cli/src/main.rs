@@ -12,6 +12,7 @@ mod harness;
 mod info;
 mod json;
 mod mesh_source;
+mod packet_trace;
 mod progress;
 mod recipe;
 mod render;

@@ -67,6 +67,9 @@ pub struct TraceArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Trace runs of 64 coherent rays as packets (the others one by one) instead of ray by ray.
+    #[arg(long)]
+    pub packets: bool,
 }
 
 pub fn run_trace(args: &TraceArgs) -> Result<()> {
@@ -84,7 +87,7 @@ pub fn run_trace(args: &TraceArgs) -> Result<()> {
     } else {
         Query::Closest
     };
-    let run = harness::trace(&bvh, &rays, query, args.passes, &pool);
+    let run = crate::packet_trace::trace(&bvh, &rays, query, args.passes, &pool, args.packets);
     spin.finish_and_clear();
     if let Some(out) = &args.output {
         boxwood_spec::save_hits(out, &run.hits)?;
@@ -107,10 +110,12 @@ pub fn run_trace(args: &TraceArgs) -> Result<()> {
         run: &run,
     };
     if args.json {
-        println!("{}", record.to_json());
+        let mut v = record.to_json();
+        v["packets"] = serde_json::json!(args.packets);
+        println!("{v}");
     } else {
         println!(
-            "{}: {} triangles, {} build {:.1} ms, {} {:.1} B/tri; {} {} rays in {:.1} ms = {:.2} Mrays/s ({} threads), {} hits",
+            "{}: {} triangles, {} build {:.1} ms, {} {:.1} B/tri; {} {}{} rays in {:.1} ms = {:.2} Mrays/s ({} threads), {} hits",
             named.name,
             named.mesh.triangle_count(),
             recipe,
@@ -119,6 +124,7 @@ pub fn run_trace(args: &TraceArgs) -> Result<()> {
             record.bytes_per_triangle,
             rays.len(),
             query.name(),
+            if args.packets { " (packets)" } else { "" },
             run.timing.median_ms,
             run.mrays_per_s(),
             pool.current_num_threads(),

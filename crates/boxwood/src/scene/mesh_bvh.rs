@@ -8,7 +8,7 @@ use super::Layout;
 use crate::geometry::{intersect_triangle_along, is_degenerate, TriangleHit, WatertightRay};
 use crate::layout::Soa2;
 use crate::query::Traverse;
-use crate::wide::{Bvh4, Bvh8, PointTree, SimdPath};
+use crate::wide::{Bvh4, Bvh8, PointTree, SimdPath, PACKET_SIZE};
 use crate::{Aabb, BuildConfig, Bvh, Error, Ray, TriangleMesh};
 
 /// A ray hit on a triangle mesh: distance, barycentrics (`(1 - u - v) * v0 + u * v1 + v * v2`) and the
@@ -333,6 +333,89 @@ impl MeshBvh {
             0 => occluded_along::<0>(soa, triangles, ray, &wray),
             1 => occluded_along::<1>(soa, triangles, ray, &wray),
             _ => occluded_along::<2>(soa, triangles, ray, &wray),
+        }
+    }
+}
+
+impl MeshBvh {
+    /// [`MeshBvh::intersect`] for every ray, on this thread, in packets: on the wide layouts each run of
+    /// [`PACKET_SIZE`] consecutive rays that [`MeshBvh::is_packet_coherent`] accepts (camera rays in
+    /// scanline or tile order, rays from one point toward a small region) is traced together, any
+    /// other run ray by ray; `Bvh2` traces ray by ray. [`MeshBvh::intersect_batch`] calls this on each
+    /// of its chunks.
+    ///
+    /// The results are [`MeshBvh::intersect`]'s: the same `t` bit for bit, and the same triangle, `u`
+    /// and `v` unless two triangles are hit at exactly the same `t` (a ray through a shared edge or
+    /// vertex), where the order of the visits picks one of them.
+    ///
+    /// # Panics
+    /// When `out` and `rays` differ in length.
+    ///
+    /// ```
+    /// use boxwood::{BuildConfig, MeshBvh, Ray, TriangleMesh, Vec3};
+    /// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+    /// let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
+    /// // A row of 64 camera rays from one eye.
+    /// let eye = Vec3::new(0.3, 0.3, 2.0);
+    /// let rays: Vec<Ray> = (0..64)
+    ///     .map(|i| Ray::new(eye, Vec3::new(-0.2 + i as f32 / 200.0, -0.1, -1.0)))
+    ///     .collect();
+    /// assert!(bvh.is_packet_coherent(&rays));
+    /// let mut hits = vec![None; rays.len()];
+    /// bvh.intersect_coherent(&rays, &mut hits);
+    /// for (ray, hit) in rays.iter().zip(&hits) {
+    ///     assert_eq!(*hit, bvh.intersect(ray));
+    /// }
+    /// assert!(hits.iter().any(Option::is_some) && hits.iter().any(Option::is_none));
+    /// ```
+    pub fn intersect_coherent(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), out.len(), "one output per ray");
+        let mut wide_hits = [None; PACKET_SIZE];
+        for (rays, out) in rays.chunks(PACKET_SIZE).zip(out.chunks_mut(PACKET_SIZE)) {
+            let wide_hits = &mut wide_hits[..rays.len()];
+            match &self.traversal {
+                Traversal::Bvh2 { .. } => {
+                    for (ray, o) in rays.iter().zip(out) {
+                        *o = self.intersect(ray);
+                    }
+                    continue;
+                }
+                Traversal::Bvh4(w) => w.intersect_coherent(rays, wide_hits),
+                Traversal::Bvh8(w) => w.intersect_coherent(rays, wide_hits),
+            }
+            for (o, h) in out.iter_mut().zip(wide_hits.iter()) {
+                *o = h.map(|(h, prim)| Hit::new(h, prim));
+            }
+        }
+    }
+
+    /// [`MeshBvh::occluded`] for every ray, on this thread, in packets as
+    /// [`MeshBvh::intersect_coherent`] (each ray of a packet stops at its first hit, the packet when all
+    /// have); the same answers ray by ray.
+    ///
+    /// # Panics
+    /// When `out` and `rays` differ in length.
+    pub fn occluded_coherent(&self, rays: &[Ray], out: &mut [bool]) {
+        match &self.traversal {
+            Traversal::Bvh2 { .. } => {
+                assert_eq!(rays.len(), out.len(), "one output per ray");
+                for (ray, o) in rays.iter().zip(out) {
+                    *o = self.occluded(ray);
+                }
+            }
+            Traversal::Bvh4(w) => w.occluded_coherent(rays, out),
+            Traversal::Bvh8(w) => w.occluded_coherent(rays, out),
+        }
+    }
+
+    /// True when [`MeshBvh::intersect_coherent`] would trace `rays` (1 to [`PACKET_SIZE`]) as one
+    /// packet: a wide layout, valid rays with the same direction sign on every axis, directions within
+    /// about 10 degrees of the first ray's and origins within a quarter of the mesh's box.
+    pub fn is_packet_coherent(&self, rays: &[Ray]) -> bool {
+        match &self.traversal {
+            Traversal::Bvh2 { .. } => false,
+            Traversal::Bvh4(w) => w.is_packet_coherent(rays),
+            Traversal::Bvh8(w) => w.is_packet_coherent(rays),
         }
     }
 }

@@ -9,7 +9,10 @@
 //! - `traverse.rs`: closest and any hit, written once over the lane types;
 //! - `point_tree.rs`, `point.rs`: the closest-point tree (triangles four to a block with precomputed
 //!   normals and barycentric rows) and its query (box distances and a triangle filter in SIMD);
-//! - `tree.rs`: [`WideBvh`], [`Bvh4`], [`Bvh8`].
+//! - `ray_packet.rs`, `packet_traverse.rs`: packets of up to [`PACKET_SIZE`] coherent rays (their
+//!   interval bounds, the coherence rule) and their traversal, whose hits are the single rays' hits;
+//! - `tree.rs`: [`WideBvh`], [`Bvh4`], [`Bvh8`]; `tree_packets.rs`: their many-ray queries, packets where
+//!   the rays are coherent.
 //!
 //! Every path gives the same answers bit for bit: the same IEEE operations in the same order, so hit or
 //! miss, `t`, `u`, `v` and the triangle all match the scalar path, whose triangle test is, lane by lane,
@@ -21,15 +24,19 @@ mod lanes;
 mod lanes_x86;
 mod node;
 mod packet;
+mod packet_traverse;
 mod point;
 mod point_tree;
+mod ray_packet;
 mod refit;
 mod simd;
 mod traverse;
 mod tree;
+mod tree_packets;
 
 pub use node::WideNode;
 pub use packet::TriPacket;
 pub(crate) use point_tree::PointTree;
+pub use ray_packet::PACKET_SIZE;
 pub use simd::{SimdPath, SIMD_ENV};
 pub use tree::{Bvh4, Bvh8, WideBvh};

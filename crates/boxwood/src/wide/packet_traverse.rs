@@ -1,0 +1,296 @@
+//! The packet traversal: a whole [`RayPacket`] walks the wide tree together. Each node tests all its
+//! children against the packet's interval bounds at once (conservative: a child is dropped only when no
+//! ray of the packet would enter it), children are visited nearest first by their lower entry bound,
+//! entries beyond the largest limit of the live rays are dropped, and at a leaf each ray's own slab test
+//! picks the rays that go on to the triangle blocks, tested one ray at a time by the single-ray block
+//! test ([`test_block`]), so every hit is the single-ray hit bit for bit.
+
+use std::marker::PhantomData;
+
+use super::lanes::Simd;
+use super::node::WideNode;
+use super::packet::{test_block, PacketRay, TriPacket};
+use super::ray_packet::{rays_entering, test_node_packet, PacketBounds, RayPacket, PACKET_SIZE};
+use crate::geometry::{TriangleHit, WatertightRay};
+use crate::prefetch::prefetch;
+
+/// A node or leaf still to visit: as the single-ray traversal's entry, plus where its box lives (lane
+/// `lane` of node `parent`), which the leaf's per-ray filter reads.
+#[derive(Clone, Copy)]
+struct PacketEntry {
+    node: u32,
+    count: u32,
+    t_near: f32,
+    parent: u32,
+    lane: u32,
+}
+
+/// What a leaf did to the packet: the rays still live and whether any limit shrank.
+struct LeafOutcome {
+    alive: u64,
+    limits_changed: bool,
+}
+
+/// What a query does at a leaf. A trait rather than a closure: a closure would not inherit the CPU
+/// features of the SIMD path's entry point, and its vector operations would not inline.
+trait Leaves<const P: usize> {
+    fn blocks(&self) -> &[TriPacket<P>];
+
+    /// The blocks `first .. first + count` against the live rays `rays` that enter the leaf's box.
+    ///
+    /// # Safety
+    /// The CPU must support the lane types of the implementation.
+    unsafe fn visit(
+        &mut self,
+        packet: &mut RayPacket,
+        first: u32,
+        count: u32,
+        rays: u64,
+    ) -> LeafOutcome;
+}
+
+/// Visits the leaves the packet reaches with the live rays that enter each leaf's box; stops when no
+/// ray is live. With `NEAREST_FIRST` the children of a node are visited by increasing entry bound;
+/// without it (any hit) in lane order.
+///
+/// # Safety
+/// The CPU must support `S` and the lane types of `leaves`.
+#[inline(always)]
+unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAREST_FIRST: bool>(
+    nodes: &[WideNode<W>],
+    depth: u32,
+    packet: &mut RayPacket,
+    leaves: &mut impl Leaves<P>,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    let bounds = PacketBounds::new::<S, W>(packet);
+    let mut alive = packet.lanes();
+    let mut t_max = packet.t_max_of(alive);
+    // Each level leaves at most W - 1 siblings behind.
+    let mut stack = Vec::with_capacity((depth as usize + 1) * (W - 1) + 2);
+    stack.push(PacketEntry {
+        node: 0,
+        count: 0,
+        t_near: f32::NEG_INFINITY,
+        parent: 0,
+        lane: 0,
+    });
+    while let Some(e) = stack.pop() {
+        if e.t_near > t_max {
+            continue;
+        }
+        if e.count > 0 {
+            let box_ = nodes[e.parent as usize].lane_bounds(e.lane as usize);
+            let rays = rays_entering::<S, W>(packet, alive, &box_);
+            if rays == 0 {
+                continue;
+            }
+            let outcome = leaves.visit(packet, e.node, e.count, rays);
+            alive = outcome.alive;
+            if alive == 0 {
+                return;
+            }
+            if outcome.limits_changed {
+                t_max = packet.t_max_of(alive);
+            }
+            continue;
+        }
+        let n = &nodes[e.node as usize];
+        let (mut mask, t_near) =
+            test_node_packet::<S, W>(&n.bounds, &bounds, &packet.near, &packet.far, t_max);
+        let t_near = S::store(t_near);
+        let from = stack.len();
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let (child, count) = (n.child[lane], n.count[lane]);
+            if count == 0 {
+                prefetch(nodes, child as usize);
+            } else {
+                prefetch(leaves.blocks(), child as usize);
+            }
+            stack.push(PacketEntry {
+                node: child,
+                count,
+                t_near: t_near[lane],
+                parent: e.node,
+                lane: lane as u32,
+            });
+        }
+        if NEAREST_FIRST && stack.len() - from > 1 {
+            // Nearest last, so it pops first.
+            stack[from..].sort_unstable_by(|a, b| b.t_near.total_cmp(&a.t_near));
+        }
+    }
+}
+
+/// The closest hit in `blocks` of one ray below `t_max`, which shrinks to each hit found.
+#[inline(always)]
+unsafe fn closest_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
+    blocks: &[TriPacket<P>],
+    ray: &WatertightRay,
+    t_min: f32,
+    t_max: &mut f32,
+    best: &mut Option<(TriangleHit, u32)>,
+) -> bool {
+    let ray = PacketRay::new::<S, P>(ray);
+    let t_min = S::splat(t_min);
+    let mut found = false;
+    for block in blocks {
+        let hits = test_block::<S, P, KZ>(block, &ray, t_min, S::splat(*t_max));
+        if hits.mask != 0 {
+            let (lane, hit) = hits.nearest::<S, P>();
+            *t_max = hit.t;
+            *best = Some((hit, block.prims[lane]));
+            found = true;
+        }
+    }
+    found
+}
+
+/// True when one ray hits any triangle of `blocks` strictly between its limits.
+#[inline(always)]
+unsafe fn any_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
+    blocks: &[TriPacket<P>],
+    ray: &WatertightRay,
+    t_min: f32,
+    t_max: f32,
+) -> bool {
+    let ray = PacketRay::new::<S, P>(ray);
+    let (t_min, t_max) = (S::splat(t_min), S::splat(t_max));
+    blocks
+        .iter()
+        .any(|block| test_block::<S, P, KZ>(block, &ray, t_min, t_max).mask != 0)
+}
+
+/// The closest-hit query's leaves: each entering ray's closest hit in the blocks, its limit shrunk to it.
+struct ClosestLeaves<'a, S, const P: usize> {
+    blocks: &'a [TriPacket<P>],
+    lanes: PhantomData<S>,
+    best: [Option<(TriangleHit, u32)>; PACKET_SIZE],
+}
+
+impl<S: Simd<P>, const P: usize> Leaves<P> for ClosestLeaves<'_, S, P> {
+    #[inline(always)]
+    fn blocks(&self) -> &[TriPacket<P>] {
+        self.blocks
+    }
+
+    #[inline(always)]
+    unsafe fn visit(
+        &mut self,
+        packet: &mut RayPacket,
+        first: u32,
+        count: u32,
+        rays: u64,
+    ) -> LeafOutcome {
+        let leaf = &self.blocks[first as usize..(first + count) as usize];
+        let mut limits_changed = false;
+        let mut m = rays;
+        while m != 0 {
+            let r = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (ray, t_min) = (&packet.watertight[r], packet.t_min[r]);
+            let (t_max, hit) = (&mut packet.t_max[r], &mut self.best[r]);
+            limits_changed |= match ray.kz {
+                0 => closest_in_blocks::<S, P, 0>(leaf, ray, t_min, t_max, hit),
+                1 => closest_in_blocks::<S, P, 1>(leaf, ray, t_min, t_max, hit),
+                _ => closest_in_blocks::<S, P, 2>(leaf, ray, t_min, t_max, hit),
+            };
+        }
+        LeafOutcome {
+            alive: packet.lanes(),
+            limits_changed,
+        }
+    }
+}
+
+/// The any-hit query's leaves: an entering ray that hits a block is done.
+struct AnyLeaves<'a, S, const P: usize> {
+    blocks: &'a [TriPacket<P>],
+    lanes: PhantomData<S>,
+    alive: u64,
+}
+
+impl<S: Simd<P>, const P: usize> Leaves<P> for AnyLeaves<'_, S, P> {
+    #[inline(always)]
+    fn blocks(&self) -> &[TriPacket<P>] {
+        self.blocks
+    }
+
+    #[inline(always)]
+    unsafe fn visit(
+        &mut self,
+        packet: &mut RayPacket,
+        first: u32,
+        count: u32,
+        rays: u64,
+    ) -> LeafOutcome {
+        let leaf = &self.blocks[first as usize..(first + count) as usize];
+        let mut m = rays;
+        while m != 0 {
+            let r = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (ray, t_min, t_max) = (&packet.watertight[r], packet.t_min[r], packet.t_max[r]);
+            let hit = match ray.kz {
+                0 => any_in_blocks::<S, P, 0>(leaf, ray, t_min, t_max),
+                1 => any_in_blocks::<S, P, 1>(leaf, ray, t_min, t_max),
+                _ => any_in_blocks::<S, P, 2>(leaf, ray, t_min, t_max),
+            };
+            if hit {
+                self.alive &= !(1u64 << r);
+            }
+        }
+        LeafOutcome {
+            alive: self.alive,
+            limits_changed: false,
+        }
+    }
+}
+
+/// The closest hit of each ray of `packet` into `out`, node lanes `NS`, block lanes `TS`.
+///
+/// # Safety
+/// The CPU must support `NS` and `TS`.
+#[inline(always)]
+pub(crate) unsafe fn closest_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, const P: usize>(
+    nodes: &[WideNode<W>],
+    blocks: &[TriPacket<P>],
+    depth: u32,
+    packet: &mut RayPacket,
+    out: &mut [Option<(TriangleHit, u32)>],
+) {
+    let mut leaves = ClosestLeaves::<TS, P> {
+        blocks,
+        lanes: PhantomData,
+        best: [None; PACKET_SIZE],
+    };
+    traverse_packet::<NS, W, P, true>(nodes, depth, packet, &mut leaves);
+    out.copy_from_slice(&leaves.best[..packet.len]);
+}
+
+/// For each ray of `packet`, whether any triangle is hit; a ray stops at its first hit block and
+/// the packet when all have.
+///
+/// # Safety
+/// The CPU must support `NS` and `TS`.
+#[inline(always)]
+pub(crate) unsafe fn any_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, const P: usize>(
+    nodes: &[WideNode<W>],
+    blocks: &[TriPacket<P>],
+    depth: u32,
+    packet: &mut RayPacket,
+    out: &mut [bool],
+) {
+    let mut leaves = AnyLeaves::<TS, P> {
+        blocks,
+        lanes: PhantomData,
+        alive: packet.lanes(),
+    };
+    traverse_packet::<NS, W, P, false>(nodes, depth, packet, &mut leaves);
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = leaves.alive & (1u64 << i) == 0;
+    }
+}
