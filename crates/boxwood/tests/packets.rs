@@ -1,6 +1,6 @@
 //! Ray packets against single rays and brute force: on every SIMD path this CPU has, the packet
-//! queries (`intersect_coherent`, `occluded_coherent` and the batch API that calls them) must give each
-//! ray the single-ray answer: `t` bit for bit, and the same triangle, `u` and `v` unless two triangles
+//! queries (`intersect_coherent`, `occluded_coherent`) must give each ray the single-ray answer (and so
+//! the batch API's): `t` bit for bit, and the same triangle, `u` and `v` unless two triangles
 //! are hit at exactly that `t` (checked against brute force). Every coherent ray set also checks that
 //! packets really ran, and every incoherent one that it fell back to single rays.
 

@@ -341,8 +341,9 @@ impl MeshBvh {
     /// [`MeshBvh::intersect`] for every ray, on this thread, in packets: on the wide layouts each run of
     /// [`PACKET_SIZE`] consecutive rays that [`MeshBvh::is_packet_coherent`] accepts (camera rays in
     /// scanline or tile order, rays from one point toward a small region) is traced together, any
-    /// other run ray by ray; `Bvh2` traces ray by ray. [`MeshBvh::intersect_batch`] calls this on each
-    /// of its chunks.
+    /// other run ray by ray; `Bvh2` traces ray by ray. Opt-in: packets win on meshes of large
+    /// triangles (crytek_sponza, bunny) and lose on fine ones (dragon), see docs/BENCHMARKS.md, so
+    /// [`MeshBvh::intersect_batch`] stays on single rays until a measured rule picks per chunk.
     ///
     /// The results are [`MeshBvh::intersect`]'s: the same `t` bit for bit, and the same triangle, `u`
     /// and `v` unless two triangles are hit at exactly the same `t` (a ray through a shared edge or

@@ -276,7 +276,7 @@ pub(crate) unsafe fn rays_entering<S: Simd<W>, const W: usize>(
 ) -> u64 {
     let plane = |row: usize| if row < 3 { b.min[row] } else { b.max[row - 3] };
     let (near, far) = (packet.near.map(plane), packet.far.map(plane));
-    const { assert!(PACKET_SIZE % W == 0) };
+    const { assert!(PACKET_SIZE.is_multiple_of(W)) };
     let mut hit = 0u64;
     for i in 0..PACKET_SIZE / W {
         if (rays >> (i * W)) & ((1u64 << W) - 1) == 0 {
