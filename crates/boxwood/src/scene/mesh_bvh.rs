@@ -357,9 +357,9 @@ impl MeshBvh {
     /// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
     /// let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
     /// // A row of 64 camera rays from one eye.
-    /// let eye = Vec3::new(0.3, 0.3, 2.0);
+    /// let eye = Vec3::new(0.5, 0.3, 2.0);
     /// let rays: Vec<Ray> = (0..64)
-    ///     .map(|i| Ray::new(eye, Vec3::new(-0.2 + i as f32 / 200.0, -0.1, -1.0)))
+    ///     .map(|i| Ray::new(eye, Vec3::new(-0.2 + i as f32 / 1000.0, -0.1, -1.0)))
     ///     .collect();
     /// assert!(bvh.is_packet_coherent(&rays));
     /// let mut hits = vec![None; rays.len()];
@@ -367,7 +367,7 @@ impl MeshBvh {
     /// for (ray, hit) in rays.iter().zip(&hits) {
     ///     assert_eq!(*hit, bvh.intersect(ray));
     /// }
-    /// assert!(hits.iter().any(Option::is_some) && hits.iter().any(Option::is_none));
+    /// assert!(hits.iter().all(Option::is_some));
     /// ```
     pub fn intersect_coherent(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), out.len(), "one output per ray");

@@ -31,22 +31,60 @@ struct LeafOutcome {
     limits_changed: bool,
 }
 
-/// What a query does at a leaf. A trait rather than a closure: a closure would not inherit the CPU
-/// features of the SIMD path's entry point, and its vector operations would not inline.
-trait Leaves<const P: usize> {
-    fn blocks(&self) -> &[TriPacket<P>];
-
-    /// The blocks `first .. first + count` against the live rays `rays` that enter the leaf's box.
+/// What a query does with one ray at a leaf. A trait rather than a closure: a closure would not
+/// inherit the CPU features of the SIMD path's entry point, and its vector operations would not inline.
+trait RayAtLeaf<const P: usize> {
+    /// Ray `r` of `packet` against `leaf`'s blocks, its dominant axis `KZ`; true when its limit shrank.
     ///
     /// # Safety
     /// The CPU must support the lane types of the implementation.
+    unsafe fn visit<const KZ: usize>(
+        &mut self,
+        leaf: &[TriPacket<P>],
+        packet: &mut RayPacket,
+        r: usize,
+    ) -> bool;
+
+    /// The rays still live.
+    fn alive(&self, packet: &RayPacket) -> u64;
+}
+
+/// A query over the blocks of a tree.
+struct Leaves<'a, Q, const P: usize> {
+    blocks: &'a [TriPacket<P>],
+    query: Q,
+}
+
+impl<Q: RayAtLeaf<P>, const P: usize> Leaves<'_, Q, P> {
+    /// The blocks `first .. first + count` against each live ray of `rays`, which enter their box.
+    ///
+    /// # Safety
+    /// The CPU must support the lane types of `Q`.
+    #[inline(always)]
     unsafe fn visit(
         &mut self,
         packet: &mut RayPacket,
         first: u32,
         count: u32,
         rays: u64,
-    ) -> LeafOutcome;
+    ) -> LeafOutcome {
+        let leaf = &self.blocks[first as usize..(first + count) as usize];
+        let mut limits_changed = false;
+        let mut m = rays;
+        while m != 0 {
+            let r = m.trailing_zeros() as usize;
+            m &= m - 1;
+            limits_changed |= match packet.watertight[r].kz {
+                0 => self.query.visit::<0>(leaf, packet, r),
+                1 => self.query.visit::<1>(leaf, packet, r),
+                _ => self.query.visit::<2>(leaf, packet, r),
+            };
+        }
+        LeafOutcome {
+            alive: self.query.alive(packet),
+            limits_changed,
+        }
+    }
 }
 
 /// Visits the leaves the packet reaches with the live rays that enter each leaf's box; stops when no
@@ -60,7 +98,7 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
     nodes: &[WideNode<W>],
     depth: u32,
     packet: &mut RayPacket,
-    leaves: &mut impl Leaves<P>,
+    leaves: &mut Leaves<impl RayAtLeaf<P>, P>,
 ) {
     if nodes.is_empty() {
         return;
@@ -109,7 +147,7 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
             if count == 0 {
                 prefetch(nodes, child as usize);
             } else {
-                prefetch(leaves.blocks(), child as usize);
+                prefetch(leaves.blocks, child as usize);
             }
             stack.push(PacketEntry {
                 node: child,
@@ -165,88 +203,54 @@ unsafe fn any_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
         .any(|block| test_block::<S, P, KZ>(block, &ray, t_min, t_max).mask != 0)
 }
 
-/// The closest-hit query's leaves: each entering ray's closest hit in the blocks, its limit shrunk to it.
-struct ClosestLeaves<'a, S, const P: usize> {
-    blocks: &'a [TriPacket<P>],
+/// The closest-hit query: each entering ray's closest hit in the blocks, its limit shrunk to it.
+struct Closest<S> {
     lanes: PhantomData<S>,
     best: [Option<(TriangleHit, u32)>; PACKET_SIZE],
 }
 
-impl<S: Simd<P>, const P: usize> Leaves<P> for ClosestLeaves<'_, S, P> {
+impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Closest<S> {
     #[inline(always)]
-    fn blocks(&self) -> &[TriPacket<P>] {
-        self.blocks
+    unsafe fn visit<const KZ: usize>(
+        &mut self,
+        leaf: &[TriPacket<P>],
+        packet: &mut RayPacket,
+        r: usize,
+    ) -> bool {
+        let (ray, t_min) = (&packet.watertight[r], packet.t_min[r]);
+        closest_in_blocks::<S, P, KZ>(leaf, ray, t_min, &mut packet.t_max[r], &mut self.best[r])
     }
 
     #[inline(always)]
-    unsafe fn visit(
-        &mut self,
-        packet: &mut RayPacket,
-        first: u32,
-        count: u32,
-        rays: u64,
-    ) -> LeafOutcome {
-        let leaf = &self.blocks[first as usize..(first + count) as usize];
-        let mut limits_changed = false;
-        let mut m = rays;
-        while m != 0 {
-            let r = m.trailing_zeros() as usize;
-            m &= m - 1;
-            let (ray, t_min) = (&packet.watertight[r], packet.t_min[r]);
-            let (t_max, hit) = (&mut packet.t_max[r], &mut self.best[r]);
-            limits_changed |= match ray.kz {
-                0 => closest_in_blocks::<S, P, 0>(leaf, ray, t_min, t_max, hit),
-                1 => closest_in_blocks::<S, P, 1>(leaf, ray, t_min, t_max, hit),
-                _ => closest_in_blocks::<S, P, 2>(leaf, ray, t_min, t_max, hit),
-            };
-        }
-        LeafOutcome {
-            alive: packet.lanes(),
-            limits_changed,
-        }
+    fn alive(&self, packet: &RayPacket) -> u64 {
+        packet.lanes()
     }
 }
 
-/// The any-hit query's leaves: an entering ray that hits a block is done.
-struct AnyLeaves<'a, S, const P: usize> {
-    blocks: &'a [TriPacket<P>],
+/// The any-hit query: an entering ray that hits a block is done.
+struct Any<S> {
     lanes: PhantomData<S>,
     alive: u64,
 }
 
-impl<S: Simd<P>, const P: usize> Leaves<P> for AnyLeaves<'_, S, P> {
+impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Any<S> {
     #[inline(always)]
-    fn blocks(&self) -> &[TriPacket<P>] {
-        self.blocks
+    unsafe fn visit<const KZ: usize>(
+        &mut self,
+        leaf: &[TriPacket<P>],
+        packet: &mut RayPacket,
+        r: usize,
+    ) -> bool {
+        let (ray, t_min, t_max) = (&packet.watertight[r], packet.t_min[r], packet.t_max[r]);
+        if any_in_blocks::<S, P, KZ>(leaf, ray, t_min, t_max) {
+            self.alive &= !(1u64 << r);
+        }
+        false
     }
 
     #[inline(always)]
-    unsafe fn visit(
-        &mut self,
-        packet: &mut RayPacket,
-        first: u32,
-        count: u32,
-        rays: u64,
-    ) -> LeafOutcome {
-        let leaf = &self.blocks[first as usize..(first + count) as usize];
-        let mut m = rays;
-        while m != 0 {
-            let r = m.trailing_zeros() as usize;
-            m &= m - 1;
-            let (ray, t_min, t_max) = (&packet.watertight[r], packet.t_min[r], packet.t_max[r]);
-            let hit = match ray.kz {
-                0 => any_in_blocks::<S, P, 0>(leaf, ray, t_min, t_max),
-                1 => any_in_blocks::<S, P, 1>(leaf, ray, t_min, t_max),
-                _ => any_in_blocks::<S, P, 2>(leaf, ray, t_min, t_max),
-            };
-            if hit {
-                self.alive &= !(1u64 << r);
-            }
-        }
-        LeafOutcome {
-            alive: self.alive,
-            limits_changed: false,
-        }
+    fn alive(&self, _: &RayPacket) -> u64 {
+        self.alive
     }
 }
 
@@ -262,13 +266,15 @@ pub(crate) unsafe fn closest_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, co
     packet: &mut RayPacket,
     out: &mut [Option<(TriangleHit, u32)>],
 ) {
-    let mut leaves = ClosestLeaves::<TS, P> {
+    let mut leaves = Leaves {
         blocks,
-        lanes: PhantomData,
-        best: [None; PACKET_SIZE],
+        query: Closest::<TS> {
+            lanes: PhantomData,
+            best: [None; PACKET_SIZE],
+        },
     };
     traverse_packet::<NS, W, P, true>(nodes, depth, packet, &mut leaves);
-    out.copy_from_slice(&leaves.best[..packet.len]);
+    out.copy_from_slice(&leaves.query.best[..packet.len]);
 }
 
 /// For each ray of `packet`, whether any triangle is hit; a ray stops at its first hit block and
@@ -284,13 +290,15 @@ pub(crate) unsafe fn any_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, const 
     packet: &mut RayPacket,
     out: &mut [bool],
 ) {
-    let mut leaves = AnyLeaves::<TS, P> {
+    let mut leaves = Leaves {
         blocks,
-        lanes: PhantomData,
-        alive: packet.lanes(),
+        query: Any::<TS> {
+            lanes: PhantomData,
+            alive: packet.lanes(),
+        },
     };
     traverse_packet::<NS, W, P, false>(nodes, depth, packet, &mut leaves);
     for (i, o) in out.iter_mut().enumerate() {
-        *o = leaves.alive & (1u64 << i) == 0;
+        *o = leaves.query.alive & (1u64 << i) == 0;
     }
 }

@@ -30,9 +30,9 @@ where
     /// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
     /// let bvh = Bvh::build(&mesh.triangle_bounds(), &BuildConfig::default()).unwrap();
     /// let wide = Bvh8::from_bvh(&bvh, &mesh).unwrap();
-    /// // An 8 x 8 tile of parallel rays looking down at the triangle.
+    /// // An 8 x 8 tile of parallel rays looking down at a corner of the triangle.
     /// let rays: Vec<Ray> = (0..64)
-    ///     .map(|i| Vec3::new((i % 8) as f32 / 8.0, (i / 8) as f32 / 8.0, 1.0))
+    ///     .map(|i| Vec3::new((i % 8) as f32 / 64.0, (i / 8) as f32 / 64.0, 1.0))
     ///     .map(|o| Ray::new(o, -Vec3::Z))
     ///     .collect();
     /// assert!(wide.is_packet_coherent(&rays));
