@@ -66,6 +66,8 @@ impl Bin {
 /// [`MAX_BINS`] needs no bounds check in the binning loop.
 pub(crate) struct Bins {
     rows: [[Bin; MAX_BINS]; 3],
+    /// A second set of rows that every other primitive of a long run goes to (see [`bin_run`]).
+    odd_rows: [[Bin; MAX_BINS]; 3],
     /// The sweep's half area and count of the bins right of each boundary: kept here rather than in
     /// arrays cleared for every node.
     right: [(f32, u32); MAX_BINS],
@@ -75,6 +77,7 @@ impl Default for Bins {
     fn default() -> Self {
         Bins {
             rows: [[Bin::EMPTY; MAX_BINS]; 3],
+            odd_rows: [[Bin::EMPTY; MAX_BINS]; 3],
             right: [(0.0, 0); MAX_BINS],
         }
     }
@@ -218,16 +221,47 @@ impl BinnedSplit {
 
 /// Bins a run into the first `map.count` bins of each axis.
 fn bin_run(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
-    for row in &mut bins.rows {
-        row[..map.count].fill(Bin::EMPTY);
+    let count = map.count;
+    clear(&mut bins.rows, count);
+    if prims.len() < TWO_ROW_SETS_MIN {
+        prims.iter().for_each(|p| add(map, p, &mut bins.rows));
+        return;
     }
-    let [xs, ys, zs] = &mut bins.rows;
-    for p in prims {
-        let [x, y, z] = map.bins(p.centroid.into());
-        xs[x].add(p);
-        ys[y].add(p);
-        zs[z].add(p);
+    // Two primitives in a row in the same bin would wait for each other's stores: alternating between
+    // two sets of rows halves those chains, and the merge costs a few bins.
+    clear(&mut bins.odd_rows, count);
+    let pairs = prims.chunks_exact(2);
+    if let [last] = pairs.remainder() {
+        add(map, last, &mut bins.rows);
     }
+    for pair in pairs {
+        add(map, &pair[0], &mut bins.rows);
+        add(map, &pair[1], &mut bins.odd_rows);
+    }
+    for (row, odd) in bins.rows.iter_mut().zip(&bins.odd_rows) {
+        row[..count]
+            .iter_mut()
+            .zip(&odd[..count])
+            .for_each(|(b, o)| b.merge(o));
+    }
+}
+
+/// Runs at least this long are binned into two sets of rows.
+const TWO_ROW_SETS_MIN: usize = 64;
+
+fn clear(rows: &mut [[Bin; MAX_BINS]; 3], count: usize) {
+    for row in rows {
+        row[..count].fill(Bin::EMPTY);
+    }
+}
+
+#[inline(always)]
+fn add(map: &BinMap, p: &PrimRef, rows: &mut [[Bin; MAX_BINS]; 3]) {
+    let [x, y, z] = map.bins(p.centroid.into());
+    let [xs, ys, zs] = rows;
+    xs[x].add(p);
+    ys[y].add(p);
+    zs[z].add(p);
 }
 
 fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
