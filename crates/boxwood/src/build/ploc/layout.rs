@@ -68,12 +68,17 @@ impl Tree<'_> {
             order,
         };
         let root_summary = self.summary(made, root);
-        let mut nodes = bytemuck::zeroed_vec::<Node>(root_summary.nodes as usize);
-        let mut prims = vec![0u32; order.len()];
-        let (root_slot, descendants) = nodes.split_at_mut(1);
-        let (root_node, depth) = walk.place(root, descendants, 1, &mut prims, 0);
-        root_slot[0] = root_node;
-        Bvh::from_parts_unchecked(nodes, prims, depth)
+        // Written in the tree's own storage: no node array to copy afterwards.
+        Bvh::from_node_writer(
+            root_summary.nodes as usize,
+            vec![0u32; order.len()],
+            |nodes, prims| {
+                let (root_slot, descendants) = nodes.split_at_mut(1);
+                let (root_node, depth) = walk.place(root, descendants, 1, prims, 0);
+                root_slot[0] = root_node;
+                depth
+            },
+        )
     }
 }
 
