@@ -29,8 +29,8 @@ use glam::Vec3;
 
 use super::morton;
 use super::radix_sort;
-use super::BuildConfig;
-use crate::{parallel, Aabb, Bvh, Node};
+use super::{check_primitives, BuildConfig};
+use crate::{parallel, Aabb, Bvh, Error, Node};
 
 /// Marks a child reference as a leaf (a sorted position) rather than an internal node.
 pub(super) const LEAF: u32 = 1 << 31;
@@ -42,11 +42,77 @@ pub(crate) struct Inner {
 }
 
 pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) -> Bvh {
-    if boxes.is_empty() {
-        return Bvh::default();
+    let mut bvh = Bvh::default();
+    let bounds = morton::centroid_bounds(centroids);
+    build_in_place(&mut bvh, boxes, |i| centroids[i], &bounds, config, true);
+    bvh
+}
+
+/// Rebuilds `bvh` over `boxes` (a checked config, fewer than 2^31 boxes), the boxes' centres as
+/// centroids, in the tree's own storage (cut to the tree afterwards with `shrink`). Checks the boxes
+/// first and leaves the tree as it was when one is empty or not finite.
+pub(crate) fn rebuild(
+    bvh: &mut Bvh,
+    boxes: &[Aabb],
+    config: &BuildConfig,
+    shrink: bool,
+) -> Result<(), Error> {
+    // The centroid bounds and the check in one parallel pass; the slow search for the culprit only
+    // when there is one.
+    let per_chunk = parallel::map_chunks(boxes, 1 << 15, |chunk| {
+        let mut bounds = Aabb::EMPTY;
+        let mut valid = true;
+        for b in chunk {
+            let c = b.centroid();
+            // A finite centre needs finite corners (an infinite one makes it infinite or NaN), and
+            // NaN fails the comparison: the test of `check_primitives`, without branches.
+            valid &= b.min.cmple(b.max).all() & c.is_finite();
+            bounds.grow(c);
+        }
+        (bounds, valid)
+    });
+    if per_chunk.iter().any(|&(_, valid)| !valid) {
+        return check_primitives(boxes, |i| boxes[i].centroid());
     }
-    let (codes, prim_indices) = morton_order(centroids);
-    sweep::build(&codes, prim_indices, boxes, config)
+    let bounds = per_chunk.iter().fold(Aabb::EMPTY, |a, (b, _)| a.union(b));
+    build_in_place(bvh, boxes, |i| boxes[i].centroid(), &bounds, config, shrink);
+    Ok(())
+}
+
+/// The LBVH over valid `boxes` with centroids `centroid(i)` inside `bounds`, in `bvh`'s storage.
+///
+/// The storage holds, one after the other: the tree's slots (the sweep's, see [`sweep::slots`]), and
+/// the Morton codes. The radix sort's scratch arrays are the first of the tree's slots, free until the
+/// sweep writes its records; the sorted order is the tree's own.
+fn build_in_place(
+    bvh: &mut Bvh,
+    boxes: &[Aabb],
+    centroid: impl Fn(usize) -> Vec3 + Sync,
+    bounds: &Aabb,
+    config: &BuildConfig,
+    shrink: bool,
+) {
+    let n = boxes.len();
+    if n == 0 {
+        *bvh = Bvh::default();
+        return;
+    }
+    // Slots are 32 bytes, 32-byte aligned: four codes (or eight indices) a slot.
+    let tree_slots = sweep::slots(n);
+    let code_slots = n.div_ceil(4);
+    bvh.write_in_place(tree_slots + code_slots, n, shrink, |room, prim_indices| {
+        let (tree, code_room) = room.split_at_mut(tree_slots);
+        let codes = &mut bytemuck::cast_slice_mut::<Node, u64>(code_room)[..n];
+        morton::morton63_into(codes, centroid, bounds);
+        let (tmp_code_room, tmp_index_room) = tree.split_at_mut(n.div_ceil(4));
+        radix_sort::sort_into(
+            codes,
+            prim_indices,
+            &mut bytemuck::cast_slice_mut::<Node, u64>(tmp_code_room)[..n],
+            &mut bytemuck::cast_slice_mut::<Node, u32>(tmp_index_room)[..n],
+        );
+        sweep::build_in(codes, prim_indices, boxes, config, tree)
+    });
 }
 
 /// The 63-bit Morton codes of the centroids in increasing order, and the primitive of each (ties in

@@ -221,8 +221,64 @@ impl Bvh {
     /// assert!(Bvh::build(&[Aabb::EMPTY], &BuildConfig::default()).is_err());
     /// ```
     pub fn build(boxes: &[Aabb], config: &BuildConfig) -> Result<Bvh, Error> {
+        if config.builder == BuilderKind::Lbvh {
+            // The LBVH derives the centres as it reads the boxes: no array of them.
+            let mut bvh = Bvh::default();
+            bvh.rebuild_lbvh(boxes, config, true)?;
+            return Ok(bvh);
+        }
         let centroids: Vec<Vec3> = boxes.iter().map(Aabb::centroid).collect();
         Self::build_with_centroids(boxes, &centroids, config)
+    }
+
+    /// Replaces this tree with the one [`Bvh::build`] makes over `boxes`, reusing its storage: the
+    /// call for a tree rebuilt every frame.
+    ///
+    /// With [`BuilderKind::Lbvh`] the builder works in this tree's storage (Morton codes, sort scratch
+    /// and its records of nodes all live there) and keeps it for the next rebuild, about 72 bytes per
+    /// primitive, so a rebuild over as many primitives as before maps no fresh memory, which on some
+    /// machines costs more than the build itself. Other builders build a new tree and replace this one.
+    /// On error the tree is left as it was.
+    ///
+    /// ```
+    /// use boxwood::{Aabb, BuildConfig, BuilderKind, Bvh, Vec3};
+    /// let config = BuildConfig::new(BuilderKind::Lbvh);
+    /// let mut boxes: Vec<Aabb> = (0..100)
+    ///     .map(|i| Aabb::new(Vec3::splat(i as f32), Vec3::splat(i as f32 + 1.0)))
+    ///     .collect();
+    /// let mut bvh = Bvh::build(&boxes, &config).unwrap();
+    /// for frame in 1..4 {
+    ///     for b in &mut boxes {
+    ///         *b = Aabb::new(b.min + Vec3::X, b.max + Vec3::X);
+    ///     }
+    ///     bvh.rebuild(&boxes, &config).unwrap();
+    ///     assert_eq!(bvh, Bvh::build(&boxes, &config).unwrap());
+    /// }
+    /// assert!(bvh.rebuild(&[Aabb::EMPTY], &config).is_err());
+    /// assert_eq!(bvh.primitive_count(), 100);
+    /// ```
+    pub fn rebuild(&mut self, boxes: &[Aabb], config: &BuildConfig) -> Result<(), Error> {
+        if config.builder == BuilderKind::Lbvh {
+            return self.rebuild_lbvh(boxes, config, false);
+        }
+        *self = Bvh::build(boxes, config)?;
+        Ok(())
+    }
+
+    /// The LBVH over `boxes` in this tree's storage, cut to the tree afterwards with `shrink`.
+    fn rebuild_lbvh(
+        &mut self,
+        boxes: &[Aabb],
+        config: &BuildConfig,
+        shrink: bool,
+    ) -> Result<(), Error> {
+        config.check()?;
+        check_count(boxes.len())?;
+        lbvh::rebuild(self, boxes, config, shrink)?;
+        if let Some(r) = &config.reinsertion {
+            self.reinsert(r)?;
+        }
+        Ok(())
     }
 
     /// Builds a tree over primitive boxes, splitting by the given centroids (one per box, inside it or
@@ -240,15 +296,7 @@ impl Bvh {
                 centroids.len()
             )));
         }
-        if let Some(primitive) = (0..boxes.len())
-            .find(|&i| boxes[i].is_empty() || !boxes[i].is_finite() || !centroids[i].is_finite())
-        {
-            return Err(Error::InvalidPrimitiveBox {
-                primitive,
-                min: boxes[primitive].min.to_array(),
-                max: boxes[primitive].max.to_array(),
-            });
-        }
+        check_primitives(boxes, |i| centroids[i])?;
         Self::build_valid(boxes, centroids, config)
     }
 
@@ -260,9 +308,7 @@ impl Bvh {
         centroids: &[Vec3],
         config: &BuildConfig,
     ) -> Result<Bvh, Error> {
-        if boxes.len() >= u32::MAX as usize / 2 {
-            return Err(Error::TooLarge { count: boxes.len() });
-        }
+        check_count(boxes.len())?;
         let mut bvh = match config.builder {
             BuilderKind::Median => top_down::build(&median::MedianSplit, boxes, centroids, config),
             BuilderKind::BinnedSah if config.max_leaf_size == 1 => {
@@ -282,5 +328,27 @@ impl Bvh {
             bvh.reinsert(r)?;
         }
         Ok(bvh)
+    }
+}
+
+/// Trees index primitives and nodes with 31 bits.
+fn check_count(count: usize) -> Result<(), Error> {
+    if count >= u32::MAX as usize / 2 {
+        return Err(Error::TooLarge { count });
+    }
+    Ok(())
+}
+
+/// The error for the first primitive whose box is empty or not finite or whose centroid is not finite.
+fn check_primitives(boxes: &[Aabb], centroid: impl Fn(usize) -> Vec3) -> Result<(), Error> {
+    match (0..boxes.len())
+        .find(|&i| boxes[i].is_empty() || !boxes[i].is_finite() || !centroid(i).is_finite())
+    {
+        Some(primitive) => Err(Error::InvalidPrimitiveBox {
+            primitive,
+            min: boxes[primitive].min.to_array(),
+            max: boxes[primitive].max.to_array(),
+        }),
+        None => Ok(()),
     }
 }

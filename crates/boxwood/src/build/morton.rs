@@ -73,11 +73,19 @@ impl Quantizer {
     #[inline]
     fn cell(&self, p: Vec3) -> [u64; 3] {
         let q = |axis: usize| {
-            // The maximum lands on 2^bits exactly: clamp it into the last cell.
-            ((p[axis] as f64 - self.min[axis]) * self.scale[axis]).clamp(0.0, self.top) as u64
+            // Truncated, then clamped into the grid (the maximum lands on 2^bits exactly), in integers:
+            // the same cell as clamping the float first, in fewer instructions.
+            let cell = ((p[axis] as f64 - self.min[axis]) * self.scale[axis]) as i64;
+            cell.clamp(0, self.top as i64) as u64
         };
         [q(0), q(1), q(2)]
     }
+}
+
+/// The 63-bit code of a cell of the 21-bit grid.
+#[inline(always)]
+fn interleave21([x, y, z]: [u64; 3]) -> u64 {
+    (expand_bits_21(x) << 2) | (expand_bits_21(y) << 1) | expand_bits_21(z)
 }
 
 /// Bounds of the centroids (empty for no centroids).
@@ -112,23 +120,51 @@ pub fn morton30(centroids: &[Vec3], bounds: &Aabb) -> Vec<u32> {
 /// 63-bit codes (21 bits per axis) of `centroids` within `bounds` (finite; points outside are clamped
 /// to it). The top bit is always 0.
 pub fn morton63(centroids: &[Vec3], bounds: &Aabb) -> Vec<u64> {
+    let mut codes = bytemuck::zeroed_vec(centroids.len());
+    morton63_into(&mut codes, |i| centroids[i], bounds);
+    codes
+}
+
+/// [`morton63`] of `centroid(i)` into `codes[i]`, for every `i` (in parallel with the `parallel`
+/// feature): callers that derive centroids on the fly need no array of them.
+pub(crate) fn morton63_into(
+    codes: &mut [u64],
+    centroid: impl Fn(usize) -> Vec3 + Sync,
+    bounds: &Aabb,
+) {
+    const CHUNK: usize = 1 << 14;
     let q = Quantizer::new(bounds, 21);
-    let code = |c: &Vec3| {
-        let [x, y, z] = q.cell(*c);
-        (expand_bits_21(x) << 2) | (expand_bits_21(y) << 1) | expand_bits_21(z)
-    };
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        centroids
-            .par_iter()
-            .with_min_len(1 << 14)
-            .map(code)
-            .collect()
-    }
-    #[cfg(not(feature = "parallel"))]
-    {
-        centroids.iter().map(code).collect()
+    #[cfg(target_arch = "x86_64")]
+    let bmi2 = std::arch::is_x86_feature_detected!("bmi2");
+    crate::parallel::for_each_chunk_mut(codes, CHUNK, |c, chunk| {
+        let cells = |k: usize| q.cell(centroid(c * CHUNK + k));
+        #[cfg(target_arch = "x86_64")]
+        if bmi2 {
+            // SAFETY: the CPU has BMI2 (checked above).
+            unsafe { bmi2::fill(chunk, cells) };
+            return;
+        }
+        for (k, code) in chunk.iter_mut().enumerate() {
+            *code = interleave21(cells(k));
+        }
+    });
+}
+
+/// Interleaving by one bit-deposit instruction per axis instead of five shift-and-mask steps.
+#[cfg(target_arch = "x86_64")]
+mod bmi2 {
+    use std::arch::x86_64::_pdep_u64;
+
+    /// Bit 0 of every triple: where [`super::expand_bits_21`] puts the 21 bits.
+    const Z_BITS: u64 = 0x1249_2492_4924_9249;
+
+    /// `codes[k]` is the code of cell `cells(k)`, as [`super::interleave21`] gives it.
+    #[target_feature(enable = "bmi2")]
+    pub(super) fn fill(codes: &mut [u64], cells: impl Fn(usize) -> [u64; 3]) {
+        for (k, code) in codes.iter_mut().enumerate() {
+            let [x, y, z] = cells(k);
+            *code = _pdep_u64(x, Z_BITS << 2) | _pdep_u64(y, Z_BITS << 1) | _pdep_u64(z, Z_BITS);
+        }
     }
 }
 
@@ -203,6 +239,32 @@ mod tests {
         let y_bits = expand_bits_21(0x1f_ffff) << 1;
         assert!(morton63(&flat, &b).iter().all(|&c| c & y_bits == 0));
         assert_eq!(morton63(&flat, &b)[1], ((1 << 63) - 1) & !y_bits);
+    }
+
+    #[test]
+    fn bit_deposit_matches_the_portable_interleaving() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("bmi2") {
+            let mut s = 5u64;
+            let cells: Vec<[u64; 3]> = (0..1000)
+                .map(|_| {
+                    let mut next = || {
+                        s = s
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        (s >> 33) & 0x1f_ffff
+                    };
+                    [next(), next(), next()]
+                })
+                .chain([[0x1f_ffff; 3], [0; 3], [0x1f_ffff, 0, 0]])
+                .collect();
+            let mut codes = vec![0; cells.len()];
+            // SAFETY: checked above.
+            unsafe { bmi2::fill(&mut codes, |k| cells[k]) };
+            for (cell, code) in cells.iter().zip(codes) {
+                assert_eq!(code, interleave21(*cell));
+            }
+        }
     }
 
     #[test]

@@ -3,9 +3,10 @@
 //! Most-significant digit first, 8 bits a pass, starting at the highest bit that varies. The first pass
 //! runs over the whole array in parallel chunks: each chunk orders its own codes by the top digit
 //! into its own part of a scratch array, so no two threads write the same slice. Each of the up to
-//! 256 buckets then gathers its pieces from every chunk (in chunk order, which keeps the input order
-//! of equal codes) into its final place and is sorted there by further MSD passes, small enough to stay
-//! in cache (in parallel over buckets with the `parallel` feature). A digit that is the same for every
+//! 256 buckets then moves its pieces from every chunk (in chunk order, which keeps the input order
+//! of equal codes) straight to their final place by the next digit, and each run of codes equal in both
+//! digits is sorted there by further MSD passes, small enough to stay in cache (in parallel over
+//! buckets with the `parallel` feature). A digit that is the same for every
 //! code of a bucket is skipped, a bucket of equal codes is done, and small buckets are finished by
 //! insertion sort. Every step is stable, and the codes come in index order, so the result is the
 //! unique order of `(code, index)` whatever the number of threads.
@@ -26,11 +27,32 @@ const CHUNK: usize = 1 << 16;
 /// and returns the primitive of each sorted position.
 pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
     let n = codes.len();
+    let mut indices = bytemuck::zeroed_vec::<u32>(n);
+    let mut tmp_codes = bytemuck::zeroed_vec::<u64>(n);
+    let mut tmp_indices = bytemuck::zeroed_vec::<u32>(n);
+    sort_into(codes, &mut indices, &mut tmp_codes, &mut tmp_indices);
+    indices
+}
+
+/// [`sort`] with the primitive of each sorted position written into `indices`, and the scratch arrays
+/// the caller's (all four of the same length; the contents of `indices` and the scratch do not matter).
+pub(crate) fn sort_into(
+    codes: &mut [u64],
+    indices: &mut [u32],
+    tmp_codes: &mut [u64],
+    tmp_indices: &mut [u32],
+) {
+    let n = codes.len();
+    assert!(
+        indices.len() == n && tmp_codes.len() == n && tmp_indices.len() == n,
+        "one index and one scratch slot per code"
+    );
     if n <= CHUNK {
-        let mut indices: Vec<u32> = (0..n as u32).collect();
-        let mut scratch = Scratch::default();
-        scratch.sort(codes, &mut indices);
-        return indices;
+        for (k, i) in indices.iter_mut().enumerate() {
+            *i = k as u32;
+        }
+        msd(codes, indices, tmp_codes, tmp_indices);
+        return;
     }
     // The bits that differ from the first code anywhere: within each chunk, and between chunks.
     let per_chunk = crate::parallel::map_chunks(codes, CHUNK, |c| {
@@ -40,14 +62,17 @@ pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
         .iter()
         .fold(0, |a, &(first, v)| a | v | (first ^ codes[0]));
     if varying == 0 {
-        return (0..n as u32).collect(); // all codes equal: already in order
+        // All codes equal: already in order.
+        crate::parallel::for_each_chunk_mut(indices, CHUNK, |c, chunk| {
+            for (k, i) in chunk.iter_mut().enumerate() {
+                *i = (c * CHUNK + k) as u32;
+            }
+        });
+        return;
     }
     let shift = top_digit(varying);
     // First pass: every chunk ordered by the top digit within its own part of the scratch arrays.
-    let mut tmp_codes = bytemuck::zeroed_vec::<u64>(n);
-    let mut tmp_indices = bytemuck::zeroed_vec::<u32>(n);
-    let chunk_hists = chunk_pass(codes, &mut tmp_codes, &mut tmp_indices, shift);
-    let mut indices = bytemuck::zeroed_vec::<u32>(n);
+    let chunk_hists = chunk_pass(codes, tmp_codes, tmp_indices, shift);
     // Where each chunk's piece of each bucket starts in the scratch arrays.
     let mut pieces: Vec<[u32; BUCKETS]> = Vec::with_capacity(chunk_hists.len());
     let mut totals = [0usize; BUCKETS];
@@ -63,7 +88,7 @@ pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
     }
     // Each bucket's final slices of `codes` and `indices`.
     let mut buckets = Vec::with_capacity(BUCKETS);
-    let (mut rest_codes, mut rest_indices) = (&mut codes[..], &mut indices[..]);
+    let (mut rest_codes, mut rest_indices) = (codes, indices);
     for (b, &total) in totals.iter().enumerate() {
         let (bc, tc) = std::mem::take(&mut rest_codes).split_at_mut(total);
         let (bi, ti) = std::mem::take(&mut rest_indices).split_at_mut(total);
@@ -73,16 +98,36 @@ pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
         rest_codes = tc;
         rest_indices = ti;
     }
-    let (tmp_codes, tmp_indices) = (&tmp_codes, &tmp_indices);
+    let (tmp_codes, tmp_indices) = (&*tmp_codes, &*tmp_indices);
     let finish = |scratch: &mut Scratch, (b, bc, bi): (usize, &mut [u64], &mut [u32])| {
-        let mut at = 0;
-        for (hist, start) in chunk_hists.iter().zip(&pieces) {
-            let (s, len) = (start[b] as usize, hist[b] as usize);
-            bc[at..at + len].copy_from_slice(&tmp_codes[s..s + len]);
-            bi[at..at + len].copy_from_slice(&tmp_indices[s..s + len]);
-            at += len;
+        // The bucket's pieces, one per chunk, in chunk order: the input order of equal codes.
+        let pieces = || {
+            chunk_hists.iter().zip(&pieces).map(|(hist, start)| {
+                let (s, len) = (start[b] as usize, hist[b] as usize);
+                (&tmp_codes[s..s + len], &tmp_indices[s..s + len])
+            })
+        };
+        if bc.len() <= SMALL || shift < DIGIT_BITS {
+            let mut at = 0;
+            for (codes, indices) in pieces() {
+                bc[at..at + codes.len()].copy_from_slice(codes);
+                bi[at..at + codes.len()].copy_from_slice(indices);
+                at += codes.len();
+            }
+            scratch.sort(bc, bi);
+            return;
         }
-        scratch.sort(bc, bi);
+        // The pieces go straight to their place by the next digit (no gathering first); each run of
+        // codes equal in both digits is then sorted on in place.
+        let hist = distribute(pieces(), shift - DIGIT_BITS, bc, bi);
+        let mut start = 0;
+        for &count in &hist {
+            let end = start + count as usize;
+            if count > 1 {
+                scratch.sort(&mut bc[start..end], &mut bi[start..end]);
+            }
+            start = end;
+        }
     };
     #[cfg(feature = "parallel")]
     {
@@ -96,7 +141,6 @@ pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
         let mut scratch = Scratch::default();
         buckets.into_iter().for_each(|b| finish(&mut scratch, b));
     }
-    indices
 }
 
 /// The shift of the 8-bit digit that ends at the highest bit set in `varying`.
@@ -155,6 +199,32 @@ fn chunk_pass(
     }
 }
 
+/// Orders the pairs of `pieces` (slices of codes and their indices, taken in turn) by the digit at
+/// `shift` into `out_codes, out_indices`, stably, and returns the histogram of that digit.
+fn distribute<'a>(
+    pieces: impl Iterator<Item = (&'a [u64], &'a [u32])> + Clone,
+    shift: u32,
+    out_codes: &mut [u64],
+    out_indices: &mut [u32],
+) -> [u32; BUCKETS] {
+    let mut hist = [0u32; BUCKETS];
+    for (codes, _) in pieces.clone() {
+        for &x in codes {
+            hist[digit(x, shift)] += 1;
+        }
+    }
+    let mut offsets = exclusive_sums(&hist);
+    for (codes, indices) in pieces {
+        for (&x, &i) in codes.iter().zip(indices) {
+            let o = &mut offsets[digit(x, shift)];
+            out_codes[*o as usize] = x;
+            out_indices[*o as usize] = i;
+            *o += 1;
+        }
+    }
+    hist
+}
+
 fn exclusive_sums(hist: &[u32; BUCKETS]) -> [u32; BUCKETS] {
     let mut offsets = [0u32; BUCKETS];
     let mut sum = 0;
@@ -207,18 +277,8 @@ fn msd(
     if varying == 0 {
         return; // equal codes stay in input order
     }
-    let shift = top_digit(varying);
-    let mut hist = [0u32; BUCKETS];
-    for &x in codes.iter() {
-        hist[digit(x, shift)] += 1;
-    }
-    let mut offsets = exclusive_sums(&hist);
-    for (&x, &i) in codes.iter().zip(indices.iter()) {
-        let o = &mut offsets[digit(x, shift)];
-        scratch_codes[*o as usize] = x;
-        scratch_indices[*o as usize] = i;
-        *o += 1;
-    }
+    let pairs = std::iter::once((&*codes, &*indices));
+    let hist = distribute(pairs, top_digit(varying), scratch_codes, scratch_indices);
     // Each digit's run, sorted in the scratch arrays (the input arrays serve as its scratch), then copied back.
     let mut start = 0;
     for &count in &hist {

@@ -5,47 +5,58 @@
 mod node;
 mod refit;
 mod stats;
+mod storage;
 mod validate;
 
 pub use node::Node;
 pub use stats::{BvhStats, SahCost};
 pub use validate::Problem;
 
+use storage::NodeStorage;
+
 /// A binary bounding volume hierarchy over primitives `0..primitive_count()`.
 ///
 /// The root is `nodes[0]`; an empty BVH (no primitives) has no nodes. The builders also record the depth
 /// (the number of edges from the root to the deepest leaf), which sizes the traversal stack.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Default)]
 pub struct Bvh {
-    /// The nodes, stored from byte 32 of a 64-byte aligned buffer: siblings `(2k + 1, 2k + 2)` then
-    /// share one cache line, so a traversal step that tests both children touches one line, not two.
-    lines: Vec<CacheLine>,
+    /// The nodes, node 0 at byte 32 of a cache line: siblings `(2k + 1, 2k + 2)` then share one, so a
+    /// traversal step that tests both children touches one line, not two. After [`Bvh::rebuild`] it
+    /// may hold more: the room the builder used, kept for the next rebuild.
+    storage: NodeStorage,
     node_count: usize,
     prim_indices: Vec<u32>,
     depth: u32,
 }
 
-/// Two nodes on one cache line.
-#[repr(C, align(64))]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-struct CacheLine([Node; 2]);
-
-/// Copies nodes into cache-line storage, one padding node first.
-fn to_lines(nodes: &[Node]) -> Vec<CacheLine> {
-    let mut lines = zeroed_lines(nodes.len());
-    bytemuck::cast_slice_mut::<CacheLine, Node>(&mut lines)[1..=nodes.len()].copy_from_slice(nodes);
-    lines
+// By hand, not derived: the storage may hold room beyond the nodes.
+impl Clone for Bvh {
+    fn clone(&self) -> Self {
+        Self {
+            storage: NodeStorage::from_nodes(self.nodes()),
+            node_count: self.node_count,
+            prim_indices: self.prim_indices.clone(),
+            depth: self.depth,
+        }
+    }
 }
 
-/// Storage for `node_count` nodes, zeroed (pages the kernel maps on first write, not filled first).
-fn zeroed_lines(node_count: usize) -> Vec<CacheLine> {
-    bytemuck::zeroed_vec(node_count.div_ceil(2) + 1)
+impl PartialEq for Bvh {
+    fn eq(&self, other: &Self) -> bool {
+        self.nodes() == other.nodes()
+            && self.prim_indices == other.prim_indices
+            && self.depth == other.depth
+    }
 }
 
-/// The `node_count` nodes stored in `lines` (after the unused first half line).
-fn nodes_of(lines: &mut [CacheLine], node_count: usize) -> &mut [Node] {
-    let flat: &mut [Node] = bytemuck::cast_slice_mut(lines);
-    flat.get_mut(1..=node_count).unwrap_or(&mut [])
+impl std::fmt::Debug for Bvh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bvh")
+            .field("nodes", &self.nodes())
+            .field("prim_indices", &self.prim_indices)
+            .field("depth", &self.depth)
+            .finish()
+    }
 }
 
 impl Bvh {
@@ -64,7 +75,7 @@ impl Bvh {
         depth: u32,
     ) -> Self {
         Self {
-            lines: to_lines(&nodes),
+            storage: NodeStorage::from_nodes(&nodes),
             node_count: nodes.len(),
             prim_indices,
             depth,
@@ -80,23 +91,52 @@ impl Bvh {
         write: impl FnOnce(&mut [Node], &mut [u32]) -> u32,
     ) -> Self {
         let mut bvh = Self {
-            lines: zeroed_lines(node_count),
+            storage: NodeStorage::zeroed(node_count),
             node_count,
             prim_indices,
             depth: 0,
         };
-        bvh.depth = write(nodes_of(&mut bvh.lines, node_count), &mut bvh.prim_indices);
+        bvh.depth = write(bvh.storage.slots_mut(), &mut bvh.prim_indices);
         bvh
+    }
+
+    /// Used by builders that work in the tree's own storage (the LBVH): `write` gets room for `slots`
+    /// nodes (this tree's storage where it is large enough, else fresh zeroed pages; either way the
+    /// contents are junk to it) and the primitive order, `primitive_count` long, and returns the node
+    /// count (the tree is the first nodes of the room) and the depth. With `shrink`, the storage is then
+    /// cut to the nodes; without, the room stays allocated for the next rebuild.
+    pub(crate) fn write_in_place(
+        &mut self,
+        slots: usize,
+        primitive_count: usize,
+        shrink: bool,
+        write: impl FnOnce(&mut [Node], &mut [u32]) -> (usize, u32),
+    ) {
+        if self.storage.slot_count() < slots {
+            self.storage = NodeStorage::default(); // freed first, so that the allocator may reuse it
+            self.storage = NodeStorage::zeroed(slots);
+        }
+        if self.prim_indices.len() != primitive_count {
+            self.prim_indices = Vec::new();
+            self.prim_indices = bytemuck::zeroed_vec(primitive_count);
+        }
+        let room = &mut self.storage.slots_mut()[..slots];
+        let (node_count, depth) = write(room, &mut self.prim_indices);
+        debug_assert!(node_count <= slots);
+        self.node_count = node_count;
+        self.depth = depth;
+        if shrink {
+            self.storage.shrink_to(node_count);
+        }
     }
 
     #[inline(always)]
     pub fn nodes(&self) -> &[Node] {
-        let flat: &[Node] = bytemuck::cast_slice(&self.lines);
-        flat.get(1..=self.node_count).unwrap_or(&[])
+        &self.storage.slots()[..self.node_count]
     }
 
     pub(crate) fn nodes_mut(&mut self) -> &mut [Node] {
-        nodes_of(&mut self.lines, self.node_count)
+        &mut self.storage.slots_mut()[..self.node_count]
     }
 
     /// `prim_indices()[k]` is the original index of the primitive in BVH position `k`; a leaf covers the

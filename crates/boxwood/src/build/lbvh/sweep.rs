@@ -12,15 +12,16 @@
 //! Children are written as adjacent records only once their parent is known to stay interior, so the
 //! subtrees the SAH turns into leaves never reach memory. Ranges above [`SWEEP_MAX`] primitives are split
 //! at their root (found by binary search on the prefixes, as Karras finds a node's split) and their
-//! halves swept in parallel, each into its own part of the record array. A last pass copies the records
-//! into the canonical layout, in parallel over large subtrees, straight into the tree's own storage.
+//! halves swept in parallel, each into its own part of the record array. The records live in the tree's
+//! own storage, a little above where the nodes end up, and a last pass moves them down into the
+//! canonical layout: no second array of nodes.
 //!
 //! The tree is the one [`super::hierarchy`] and [`super::layout`] give (the tests compare them), and it
 //! depends on nothing but the sorted codes: not on the ranges, nor on the threads.
 
 use super::{delta, half_area};
 use crate::build::BuildConfig;
-use crate::{parallel, Aabb, Bvh, Node};
+use crate::{parallel, Aabb, Node};
 
 /// Ranges of at most this many primitives are swept by one thread.
 const SWEEP_MAX: usize = 1 << 15;
@@ -75,77 +76,122 @@ impl Open {
     }
 }
 
+/// Records copied at a time by one thread.
+const COPY_MIN: usize = 1 << 13;
+
+/// `block[k] = fix(records[len - 1 - k])`, in parallel halves for long blocks.
+fn copy_reversed(block: &mut [Node], records: &[Node], fix: &(impl Fn(Node) -> Node + Sync)) {
+    if block.len() > COPY_MIN {
+        let half = block.len() / 2;
+        let (first, second) = block.split_at_mut(half);
+        let (rest, last) = records.split_at(records.len() - half);
+        parallel::join(
+            || copy_reversed(first, last, fix),
+            || copy_reversed(second, rest, fix),
+        );
+        return;
+    }
+    for (slot, record) in block.iter_mut().zip(records.iter().rev()) {
+        *slot = fix(*record);
+    }
+}
+
 /// A node above the swept ranges, or a swept range's root.
-enum Sub<'a> {
-    /// The root of a swept range and the range's records.
-    Swept(Open, &'a [Node]),
+enum Sub {
+    /// The root of the swept range that starts at sorted position `lo`, and how many records it wrote
+    /// (from record `2 lo` on).
+    Swept {
+        root: Open,
+        lo: usize,
+        written: usize,
+    },
     Split {
         bounds: Aabb,
         descendants: u32,
         height: u32,
-        halves: Box<[Sub<'a>; 2]>,
+        halves: Box<[Sub; 2]>,
     },
 }
 
-impl Sub<'_> {
+impl Sub {
     fn bounds(&self) -> Aabb {
         match self {
-            Sub::Swept(open, _) => open.bounds,
+            Sub::Swept { root, .. } => root.bounds,
             Sub::Split { bounds, .. } => *bounds,
         }
     }
 
     fn descendants(&self) -> u32 {
         match self {
-            Sub::Swept(open, _) => open.descendants,
+            Sub::Swept { root, .. } => root.descendants,
             Sub::Split { descendants, .. } => *descendants,
         }
     }
 
     fn height(&self) -> u32 {
         match self {
-            Sub::Swept(open, _) => open.height,
+            Sub::Swept { root, .. } => root.height,
             Sub::Split { height, .. } => *height,
         }
     }
 
-    /// The node, its descendants written at global slot `block_base` onwards.
+    /// The node, its descendants written at tree slot `block_base` onwards.
     fn node(&self, block_base: u32) -> Node {
         match self {
-            Sub::Swept(open, _) => open.node(block_base),
+            Sub::Swept { root, .. } => root.node(block_base),
             Sub::Split { bounds, .. } => Node::interior(bounds, block_base),
         }
     }
 
-    /// Writes the node's descendants depth-first into `block` (global slot `block_base` onwards): the
-    /// children pair, then the left subtree, then the right.
-    fn place(&self, block: &mut [Node], block_base: u32) {
+    /// Moves the node's descendants from the records into their depth-first place in `tree` (tree slot
+    /// `block_base` onwards): the children pair, then the left subtree, then the right.
+    ///
+    /// Called on the root's subtree, left to right: every block lands at or below its records (see
+    /// [`RECORD_OFFSET`]) and above every record not yet moved, so nothing is overwritten before it
+    /// is read.
+    fn place(&self, tree: &mut [Node], block_base: u32) {
         match self {
-            Sub::Swept(_, records) => {
-                // Records come in the reverse of the depth-first order (see `Sweep::sweep`).
-                let len = records.len() as u32;
-                for (slot, record) in block.iter_mut().zip(records.iter().rev()) {
-                    *slot = *record;
-                    if !record.is_leaf() {
-                        slot.first = block_base + len - 2 - record.first;
-                    }
-                }
+            Sub::Swept { lo, written, .. } => {
+                move_records(tree, RECORDS_START + 2 * lo, *written, block_base as usize);
             }
             Sub::Split { halves, .. } => {
                 let [l, r] = &**halves;
-                let (pair, below) = block.split_at_mut(2);
-                let left_descendants = l.descendants();
-                let (left_block, right_block) = below.split_at_mut(left_descendants as usize);
                 let left_base = block_base + 2;
-                let right_base = left_base + left_descendants;
-                pair[0] = l.node(left_base);
-                pair[1] = r.node(right_base);
-                parallel::join(
-                    || l.place(left_block, left_base),
-                    || r.place(right_block, right_base),
-                );
+                let right_base = left_base + l.descendants();
+                tree[block_base as usize] = l.node(left_base);
+                tree[block_base as usize + 1] = r.node(right_base);
+                l.place(tree, left_base);
+                r.place(tree, right_base);
             }
         }
+    }
+}
+
+/// Moves the `len` records at tree slot `from` to the block at slot `to <= from`, in reverse (records
+/// come in the reverse of the depth-first order, see `Sweep::sweep`), turning the children's record
+/// positions into slots.
+fn move_records(tree: &mut [Node], from: usize, len: usize, to: usize) {
+    debug_assert!(to <= from, "a block moves down");
+    let fix = |record: Node| {
+        if record.is_leaf() {
+            record
+        } else {
+            Node {
+                first: (to + len - 2) as u32 - record.first,
+                ..record
+            }
+        }
+    };
+    if to + len <= from {
+        let (below, records) = tree.split_at_mut(from);
+        copy_reversed(&mut below[to..to + len], &records[..len], &fix);
+    } else {
+        let records = &mut tree[from..from + len];
+        records.reverse();
+        for record in records.iter_mut() {
+            *record = fix(*record);
+        }
+        tree.copy_within(from..from + len, to);
     }
 }
 
@@ -158,43 +204,56 @@ struct Sweep<'a> {
     intersection: f64,
 }
 
+/// Tree slots between the root and the records. The descendants of the nodes above the swept ranges
+/// (at most 96 levels of them: each has a longer common prefix than its parent, of keys of 64 code bits
+/// and 32 position bits) come before the blocks below them, two slots a level; every other node before
+/// a range's block covers primitives before the range, which wrote at least as many records. So every
+/// block lands at or below its records.
+const RECORD_OFFSET: usize = 2 * 96;
+
+/// The first tree slot of the records.
+const RECORDS_START: usize = 1 + RECORD_OFFSET;
+
+/// Tree slots [`build_in`] needs for `n >= 1` primitives: the root, the offset and the records (a range
+/// of m primitives writes fewer than 2m).
+pub(super) fn slots(n: usize) -> usize {
+    RECORDS_START + 2 * n - 1
+}
+
 /// The LBVH over `codes` (sorted, `prim_indices[k]` the primitive of position `k`, at least one) and
-/// the primitives' `boxes`.
-pub(super) fn build(
+/// the primitives' `boxes`, in the first slots of `tree` ([`slots`] of them, contents irrelevant), which
+/// also holds the records on the way. Returns the node count and the depth.
+pub(super) fn build_in(
     codes: &[u64],
-    prim_indices: Vec<u32>,
+    prim_indices: &[u32],
     boxes: &[Aabb],
     config: &BuildConfig,
-) -> Bvh {
+    tree: &mut [Node],
+) -> (usize, u32) {
     let n = codes.len();
     let sweep = Sweep {
         codes,
-        prim_indices: &prim_indices,
+        prim_indices,
         boxes,
         max_leaf_size: config.max_leaf_size,
         traversal: config.sah.traversal as f64,
         intersection: config.sah.intersection as f64,
     };
-    // A range of m primitives writes fewer than 2m records, so ranges own disjoint parts; zeroed pages
-    // are mapped on first write, and the parts the SAH leaves unused are never touched.
-    let mut records = bytemuck::zeroed_vec::<Node>(2 * n - 1);
-    let root = sweep.range(0, n - 1, &mut records);
-    let depth = root.height();
-    Bvh::from_node_writer(1 + root.descendants() as usize, prim_indices, |nodes, _| {
-        let (root_slot, block) = nodes.split_at_mut(1);
-        root_slot[0] = root.node(1);
-        root.place(block, 1);
-        depth
-    })
+    // Ranges own disjoint parts of the records. Fresh pages are mapped on first write, and the parts
+    // the SAH leaves unused are never touched.
+    let root = sweep.range(0, n - 1, &mut tree[RECORDS_START..slots(n)]);
+    tree[0] = root.node(1);
+    root.place(tree, 1);
+    (1 + root.descendants() as usize, root.height())
 }
 
 impl Sweep<'_> {
-    /// The subtree over sorted positions `lo ..= hi`, its records written into `records` (at least
-    /// `2 (hi - lo) + 1` of them).
-    fn range<'r>(&self, lo: usize, hi: usize, records: &'r mut [Node]) -> Sub<'r> {
+    /// The subtree over sorted positions `lo ..= hi`, its records written into `records` (records `2 lo`
+    /// onwards, at least `2 (hi - lo) + 1` of them).
+    fn range(&self, lo: usize, hi: usize, records: &mut [Node]) -> Sub {
         if hi - lo < SWEEP_MAX {
             let (root, written) = self.sweep(lo, hi, records);
-            return Sub::Swept(root, &records[..written]);
+            return Sub::Swept { root, lo, written };
         }
         let g = split(self.codes, lo, hi);
         let (left_records, right_records) = records.split_at_mut(2 * (g + 1 - lo));
@@ -320,6 +379,21 @@ mod tests {
     use super::super::{gather_by, hierarchy, layout};
     use super::*;
     use crate::test_rng::TestRng;
+    use crate::Bvh;
+
+    /// [`build_in`] into storage full of junk (which it must not read).
+    fn build(codes: &[u64], order: Vec<u32>, boxes: &[Aabb], config: &BuildConfig) -> Bvh {
+        let junk = Node {
+            min: [f32::NAN; 3],
+            first: 12345,
+            max: [-1.0; 3],
+            count: 0,
+        };
+        let mut tree = vec![junk; slots(codes.len())];
+        let (count, depth) = build_in(codes, &order, boxes, config, &mut tree);
+        tree.truncate(count);
+        Bvh::from_parts_unchecked(tree, order, depth)
+    }
 
     /// The radix tree of [`hierarchy`] laid out by [`layout`]: the two-pass construction.
     fn two_pass(codes: &[u64], boxes: &[Aabb], order: &[u32], config: &BuildConfig) -> Bvh {
