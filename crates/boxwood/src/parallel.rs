@@ -37,6 +37,32 @@ where
     }
 }
 
+/// `f(k, chunk)` for the `k`-th consecutive chunk of `chunk` items (the last may be shorter), in
+/// parallel when the `parallel` feature is on; the results come back in chunk order either way.
+pub(crate) fn map_chunks_mut<T: Send, R: Send>(
+    items: &mut [T],
+    chunk: usize,
+    f: impl Fn(usize, &mut [T]) -> R + Sync + Send,
+) -> Vec<R> {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        items
+            .par_chunks_mut(chunk.max(1))
+            .enumerate()
+            .map(|(k, c)| f(k, c))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        items
+            .chunks_mut(chunk.max(1))
+            .enumerate()
+            .map(|(k, c)| f(k, c))
+            .collect()
+    }
+}
+
 /// `out[i] = f(&items[i])` for every item; in parallel, `chunk` items at a time, when the `parallel`
 /// feature is on.
 ///

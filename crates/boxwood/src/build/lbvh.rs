@@ -103,10 +103,11 @@ fn build_in_place(
     bvh.write_in_place(tree_slots + code_slots, n, shrink, |room, prim_indices| {
         let (tree, code_room) = room.split_at_mut(tree_slots);
         let codes = &mut bytemuck::cast_slice_mut::<Node, u64>(code_room)[..n];
-        morton::morton63_into(codes, centroid, bounds);
+        let varying = morton::morton63_into(codes, centroid, bounds);
         let (tmp_code_room, tmp_index_room) = tree.split_at_mut(n.div_ceil(4));
         radix_sort::sort_into(
             codes,
+            varying,
             prim_indices,
             &mut bytemuck::cast_slice_mut::<Node, u64>(tmp_code_room)[..n],
             &mut bytemuck::cast_slice_mut::<Node, u32>(tmp_index_room)[..n],

@@ -18,6 +18,7 @@
 
 use glam::Vec3;
 
+use super::radix_sort;
 use crate::Aabb;
 
 /// Spreads the low 10 bits of `v` so that two zero bits follow each: `b9 0 0 b8 0 0 ... b0`.
@@ -126,43 +127,67 @@ pub fn morton63(centroids: &[Vec3], bounds: &Aabb) -> Vec<u64> {
 }
 
 /// [`morton63`] of `centroid(i)` into `codes[i]`, for every `i` (in parallel with the `parallel`
-/// feature): callers that derive centroids on the fly need no array of them.
+/// feature): callers that derive centroids on the fly need no array of them. Returns the bits that
+/// differ between codes (what [`super::radix_sort::varying_bits`] gives), found on the way.
 pub(crate) fn morton63_into(
     codes: &mut [u64],
     centroid: impl Fn(usize) -> Vec3 + Sync,
     bounds: &Aabb,
-) {
+) -> u64 {
     const CHUNK: usize = 1 << 14;
     let q = Quantizer::new(bounds, 21);
     #[cfg(target_arch = "x86_64")]
-    let bmi2 = std::arch::is_x86_feature_detected!("bmi2");
-    crate::parallel::for_each_chunk_mut(codes, CHUNK, |c, chunk| {
-        let cells = |k: usize| q.cell(centroid(c * CHUNK + k));
+    let simd =
+        std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("bmi2");
+    let per_chunk = crate::parallel::map_chunks_mut(codes, CHUNK, |c, chunk| {
+        let centroid_of = |k: usize| centroid(c * CHUNK + k);
         #[cfg(target_arch = "x86_64")]
-        if bmi2 {
-            // SAFETY: the CPU has BMI2 (checked above).
-            unsafe { bmi2::fill(chunk, cells) };
-            return;
+        if simd {
+            // SAFETY: the CPU has AVX and BMI2 (checked above).
+            unsafe { avx_bmi2::fill(chunk, centroid_of, &q) };
+            return radix_sort::set_and_all_bits(chunk);
         }
         for (k, code) in chunk.iter_mut().enumerate() {
-            *code = interleave21(cells(k));
+            *code = interleave21(q.cell(centroid_of(k)));
         }
+        radix_sort::set_and_all_bits(chunk)
     });
+    radix_sort::varying_of(&per_chunk)
 }
 
-/// Interleaving by one bit-deposit instruction per axis instead of five shift-and-mask steps.
+/// The same codes in fewer instructions: the three axes quantised at once in `f64` lanes, and
+/// interleaved by one bit-deposit instruction per axis instead of five shift-and-mask steps.
 #[cfg(target_arch = "x86_64")]
-mod bmi2 {
-    use std::arch::x86_64::_pdep_u64;
+mod avx_bmi2 {
+    use std::arch::x86_64::*;
+
+    use super::Quantizer;
+    use glam::Vec3;
 
     /// Bit 0 of every triple: where [`super::expand_bits_21`] puts the 21 bits.
     const Z_BITS: u64 = 0x1249_2492_4924_9249;
 
-    /// `codes[k]` is the code of cell `cells(k)`, as [`super::interleave21`] gives it.
-    #[target_feature(enable = "bmi2")]
-    pub(super) fn fill(codes: &mut [u64], cells: impl Fn(usize) -> [u64; 3]) {
+    /// `codes[k]` is the code of `centroid(k)`, as [`Quantizer::cell`] and [`super::interleave21`]
+    /// give it.
+    #[target_feature(enable = "avx,bmi2")]
+    pub(super) fn fill(codes: &mut [u64], centroid: impl Fn(usize) -> Vec3, q: &Quantizer) {
+        let min = _mm256_set_pd(0.0, q.min[2], q.min[1], q.min[0]);
+        let scale = _mm256_set_pd(0.0, q.scale[2], q.scale[1], q.scale[0]);
+        let top = _mm256_set1_pd(q.top);
         for (k, code) in codes.iter_mut().enumerate() {
-            let [x, y, z] = cells(k);
+            let c = centroid(k);
+            let p = _mm256_cvtps_pd(_mm_set_ps(0.0, c.z, c.y, c.x));
+            let v = _mm256_mul_pd(_mm256_sub_pd(p, min), scale);
+            // Clamped into the grid, then truncated: the scalar path's cell (a NaN lane takes the
+            // second operand of the max, 0, where the scalar conversion also gives 0).
+            let v = _mm256_min_pd(_mm256_max_pd(v, _mm256_setzero_pd()), top);
+            let cell = _mm256_cvttpd_epi32(v);
+            let [x, y, z] = [
+                _mm_extract_epi32::<0>(cell),
+                _mm_extract_epi32::<1>(cell),
+                _mm_extract_epi32::<2>(cell),
+            ]
+            .map(|a| a as u64);
             *code = _pdep_u64(x, Z_BITS << 2) | _pdep_u64(y, Z_BITS << 1) | _pdep_u64(z, Z_BITS);
         }
     }
@@ -242,27 +267,33 @@ mod tests {
     }
 
     #[test]
-    fn bit_deposit_matches_the_portable_interleaving() {
+    fn simd_codes_match_the_portable_ones() {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("bmi2") {
-            let mut s = 5u64;
-            let cells: Vec<[u64; 3]> = (0..1000)
-                .map(|_| {
-                    let mut next = || {
-                        s = s
-                            .wrapping_mul(6364136223846793005)
-                            .wrapping_add(1442695040888963407);
-                        (s >> 33) & 0x1f_ffff
-                    };
-                    [next(), next(), next()]
-                })
-                .chain([[0x1f_ffff; 3], [0; 3], [0x1f_ffff, 0, 0]])
-                .collect();
-            let mut codes = vec![0; cells.len()];
-            // SAFETY: checked above.
-            unsafe { bmi2::fill(&mut codes, |k| cells[k]) };
-            for (cell, code) in cells.iter().zip(codes) {
-                assert_eq!(code, interleave21(*cell));
+        if std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("bmi2")
+        {
+            let mut rng = crate::test_rng::TestRng(5);
+            let bounds = Aabb::new(Vec3::new(-3.0, 0.0, 1e-3), Vec3::new(5.0, 1e6, 1e-3));
+            // Inside, outside, on the faces, flat axis, and non-finite points.
+            let mut points: Vec<Vec3> = (0..5000).map(|_| rng.vec3() * 2e6 - 1e6).collect();
+            points.extend((0..5000).map(|_| bounds.min + rng.vec3() * (bounds.max - bounds.min)));
+            points.extend([
+                bounds.min,
+                bounds.max,
+                Vec3::NAN,
+                Vec3::INFINITY,
+                Vec3::NEG_INFINITY,
+            ]);
+            for bounds in [
+                bounds,
+                Aabb::new(Vec3::splat(-f32::MAX), Vec3::splat(f32::MAX)),
+            ] {
+                let q = Quantizer::new(&bounds, 21);
+                let mut codes = vec![0; points.len()];
+                // SAFETY: checked above.
+                unsafe { avx_bmi2::fill(&mut codes, |k| points[k], &q) };
+                for (p, code) in points.iter().zip(codes) {
+                    assert_eq!(code, interleave21(q.cell(*p)), "{p}");
+                }
             }
         }
     }

@@ -30,14 +30,43 @@ pub(crate) fn sort(codes: &mut [u64]) -> Vec<u32> {
     let mut indices = bytemuck::zeroed_vec::<u32>(n);
     let mut tmp_codes = bytemuck::zeroed_vec::<u64>(n);
     let mut tmp_indices = bytemuck::zeroed_vec::<u32>(n);
-    sort_into(codes, &mut indices, &mut tmp_codes, &mut tmp_indices);
+    let varying = varying_bits(codes);
+    sort_into(
+        codes,
+        varying,
+        &mut indices,
+        &mut tmp_codes,
+        &mut tmp_indices,
+    );
     indices
+}
+
+/// The bits set in some code and clear in another.
+pub(crate) fn varying_bits(codes: &[u64]) -> u64 {
+    varying_of(&crate::parallel::map_chunks(codes, CHUNK, set_and_all_bits))
+}
+
+/// The bits set in some of `codes`, and those set in all.
+pub(crate) fn set_and_all_bits(codes: &[u64]) -> (u64, u64) {
+    codes
+        .iter()
+        .fold((0, u64::MAX), |(some, all), &x| (some | x, all & x))
+}
+
+/// The varying bits of the codes of several chunks, from their [`set_and_all_bits`].
+pub(crate) fn varying_of(chunks: &[(u64, u64)]) -> u64 {
+    let (some, all) = chunks
+        .iter()
+        .fold((0, u64::MAX), |(some, all), &(s, a)| (some | s, all & a));
+    some & !all
 }
 
 /// [`sort`] with the primitive of each sorted position written into `indices`, and the scratch arrays
 /// the caller's (all four of the same length; the contents of `indices` and the scratch do not matter).
+/// `varying` must be the codes' [`varying_bits`] (which the caller may have found on the way).
 pub(crate) fn sort_into(
     codes: &mut [u64],
+    varying: u64,
     indices: &mut [u32],
     tmp_codes: &mut [u64],
     tmp_indices: &mut [u32],
@@ -54,13 +83,7 @@ pub(crate) fn sort_into(
         msd(codes, indices, tmp_codes, tmp_indices);
         return;
     }
-    // The bits that differ from the first code anywhere: within each chunk, and between chunks.
-    let per_chunk = crate::parallel::map_chunks(codes, CHUNK, |c| {
-        (c[0], c.iter().fold(0, |a, &x| a | (x ^ c[0])))
-    });
-    let varying = per_chunk
-        .iter()
-        .fold(0, |a, &(first, v)| a | v | (first ^ codes[0]));
+    debug_assert_eq!(varying, varying_bits(codes));
     if varying == 0 {
         // All codes equal: already in order.
         crate::parallel::for_each_chunk_mut(indices, CHUNK, |c, chunk| {

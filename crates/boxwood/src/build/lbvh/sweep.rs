@@ -79,20 +79,21 @@ impl Open {
 /// Records copied at a time by one thread.
 const COPY_MIN: usize = 1 << 13;
 
-/// `block[k] = fix(records[len - 1 - k])`, in parallel halves for long blocks.
-fn copy_reversed(block: &mut [Node], records: &[Node], fix: &(impl Fn(Node) -> Node + Sync)) {
+/// `block[k] = records[len - 1 - k]` with [`to_slot`], in parallel halves for long blocks.
+fn copy_reversed(block: &mut [Node], records: &[Node], last_pair: u32) {
     if block.len() > COPY_MIN {
         let half = block.len() / 2;
         let (first, second) = block.split_at_mut(half);
         let (rest, last) = records.split_at(records.len() - half);
         parallel::join(
-            || copy_reversed(first, last, fix),
-            || copy_reversed(second, rest, fix),
+            || copy_reversed(first, last, last_pair),
+            || copy_reversed(second, rest, last_pair),
         );
         return;
     }
     for (slot, record) in block.iter_mut().zip(records.iter().rev()) {
-        *slot = fix(*record);
+        *slot = *record;
+        to_slot(slot, last_pair);
     }
 }
 
@@ -172,27 +173,28 @@ impl Sub {
 /// positions into slots.
 fn move_records(tree: &mut [Node], from: usize, len: usize, to: usize) {
     debug_assert!(to <= from, "a block moves down");
-    let fix = |record: Node| {
-        if record.is_leaf() {
-            record
-        } else {
-            Node {
-                first: (to + len - 2) as u32 - record.first,
-                ..record
-            }
-        }
-    };
+    // Record position `p` of a children pair becomes slot `to + len - 2 - p` (records come in pairs:
+    // none for a range that is one leaf).
+    let last_pair = (to + len).saturating_sub(2) as u32;
     if to + len <= from {
         let (below, records) = tree.split_at_mut(from);
-        copy_reversed(&mut below[to..to + len], &records[..len], &fix);
+        copy_reversed(&mut below[to..to + len], &records[..len], last_pair);
     } else {
         let records = &mut tree[from..from + len];
         records.reverse();
         for record in records.iter_mut() {
-            *record = fix(*record);
+            to_slot(record, last_pair);
         }
         tree.copy_within(from..from + len, to);
     }
+}
+
+/// Turns an interior record's position of its children into their slot (see [`move_records`]).
+#[inline(always)]
+fn to_slot(node: &mut Node, last_pair: u32) {
+    // Without a branch: leaves and interior nodes alternate unpredictably.
+    let slot = last_pair.wrapping_sub(node.first);
+    node.first = if node.is_leaf() { node.first } else { slot };
 }
 
 struct Sweep<'a> {
