@@ -272,3 +272,88 @@ fn name_parses() {
     assert_eq!(BuilderKind::Lbvh.to_string(), "lbvh");
     assert!(BuilderKind::ALL.contains(&BuilderKind::Lbvh));
 }
+
+/// A tree rebuilt again and again in its own storage, over inputs that grow, shrink, vanish and
+/// change shape, is each time the tree a fresh build gives, and stays valid.
+#[test]
+fn rebuilds_equal_fresh_builds() {
+    let mut rng = Rng(31);
+    let sizes = [1000usize, 1000, 70_000, 3, 0, 1, 70_000, 40_000, 2, 5000];
+    for config in configs() {
+        let mut bvh = Bvh::default();
+        for &n in &sizes {
+            let boxes = triangle_soup(&mut rng, n, 10.0, 0.5).triangle_bounds();
+            bvh.rebuild(&boxes, &config).unwrap();
+            assert_eq!(bvh, build_valid(&boxes, &config), "{n} boxes, {config:?}");
+            bvh.validate_with_boxes(&boxes).unwrap();
+            // A clone holds the nodes alone, and is the same tree.
+            assert_eq!(bvh.clone(), bvh);
+        }
+    }
+    // Other builders replace the tree with a fresh build.
+    let boxes = triangle_soup(&mut rng, 2000, 10.0, 0.5).triangle_bounds();
+    let sah = BuildConfig::default();
+    let mut bvh = Bvh::build(&boxes, &lbvh()).unwrap();
+    bvh.rebuild(&boxes, &sah).unwrap();
+    assert_eq!(bvh, Bvh::build(&boxes, &sah).unwrap());
+}
+
+#[test]
+fn a_failed_rebuild_leaves_the_tree_as_it_was() {
+    let mut rng = Rng(32);
+    let mut boxes = triangle_soup(&mut rng, 5000, 10.0, 0.5).triangle_bounds();
+    let mut bvh = Bvh::build(&boxes, &lbvh()).unwrap();
+    let before = bvh.clone();
+    for bad in [
+        Aabb::EMPTY,
+        Aabb::new(Vec3::ZERO, Vec3::new(1.0, f32::NAN, 1.0)),
+        Aabb::new(Vec3::ZERO, Vec3::new(f32::INFINITY, 1.0, 1.0)),
+        Aabb::new(Vec3::splat(f32::NEG_INFINITY), Vec3::ZERO),
+    ] {
+        boxes[4321] = bad;
+        let err = bvh.rebuild(&boxes, &lbvh()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                boxwood::Error::InvalidPrimitiveBox {
+                    primitive: 4321,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        // The same error as a fresh build's (compared as text: NaN is not equal to itself).
+        let fresh = Bvh::build(&boxes, &lbvh()).unwrap_err();
+        assert_eq!(format!("{err:?}"), format!("{fresh:?}"));
+        assert_eq!(bvh, before);
+    }
+    let bad_config = BuildConfig {
+        max_leaf_size: 0,
+        ..lbvh()
+    };
+    assert!(bvh.rebuild(&boxes, &bad_config).is_err());
+    assert_eq!(bvh, before);
+}
+
+/// The LBVH's tree in its own storage is the same on one, two and three threads.
+#[test]
+fn rebuilds_do_not_depend_on_the_thread_count() {
+    let mut rng = Rng(33);
+    let boxes = triangle_soup(&mut rng, 150_000, 10.0, 0.5).triangle_bounds();
+    let trees: Vec<Bvh> = [1, 2, 3]
+        .iter()
+        .map(|&threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut bvh = Bvh::build(&boxes[..1000], &lbvh()).unwrap();
+                bvh.rebuild(&boxes, &lbvh()).unwrap();
+                bvh
+            })
+        })
+        .collect();
+    assert_eq!(trees[0], trees[1]);
+    assert_eq!(trees[0], trees[2]);
+}
