@@ -118,6 +118,7 @@ pub fn run(args: &BenchArgs, instances: usize) -> Result<()> {
                 "tlas_leaves": stats.tlas_leaves,
                 "blas_bytes": stats.blas_bytes,
                 "tlas_bytes": stats.tlas_bytes,
+                "tlas_build_bytes": stats.tlas_build_bytes,
             }),
         ),
     );
@@ -231,10 +232,11 @@ pub fn run(args: &BenchArgs, instances: usize) -> Result<()> {
             same_scene[0], same_scene[1], flattened[0], flattened[1], flat_ms.median_ms, flattened[0] / same_scene[0]
         );
         println!(
-            "memory: instanced {:.2} MB (BLAS {:.2}, TLAS {:.2}); flattened {:.1} MB for {flat_count} copies, {:.1} MB for {instances}{}: {:.0}x the instanced",
+            "memory: instanced {:.2} MB (BLAS {:.2}, TLAS {:.2}, its build records {:.2}); flattened {:.1} MB for {flat_count} copies, {:.1} MB for {instances}{}: {:.0}x the instanced",
             mb(stats.bytes()),
             mb(stats.blas_bytes),
             mb(stats.tlas_bytes),
+            mb(stats.tlas_build_bytes),
             mb(flat.bytes()),
             flat_bytes_at_n / (1 << 20) as f64,
             if extrapolated { " (extrapolated)" } else { "" },

@@ -336,7 +336,7 @@ impl PyScene {
     }
 
     /// Counts and bytes of the committed scene: `geometries`, `instances`, `tlas_nodes`, `tlas_leaves`,
-    /// `blas_bytes`, `tlas_bytes`.
+    /// `blas_bytes`, `tlas_bytes`, `tlas_build_bytes` (what the TLAS builder keeps between commits).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.read(py, |s| s.scene.stats());
@@ -347,6 +347,7 @@ impl PyScene {
             ("tlas_leaves", s.tlas_leaves),
             ("blas_bytes", s.blas_bytes),
             ("tlas_bytes", s.tlas_bytes),
+            ("tlas_build_bytes", s.tlas_build_bytes),
         ]
         .into_py_dict(py)
     }

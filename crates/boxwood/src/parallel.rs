@@ -18,6 +18,20 @@ where
     }
 }
 
+/// Runs `f` on a thread of the pool when the `parallel` feature is on (at once, on a thread that is
+/// one already). Each parallel pass started from outside the pool hands its work over and waits to
+/// be woken again; inside `f` they start and end without that.
+pub(crate) fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::scope(|_| f())
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        f()
+    }
+}
+
 /// `f` over consecutive chunks of `items`, in parallel when the `parallel` feature is on; the results
 /// come back in chunk order either way.
 pub(crate) fn map_chunks<T, R, F>(items: &[T], chunk: usize, f: F) -> Vec<R>
@@ -99,6 +113,32 @@ pub(crate) fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> 
     #[cfg(not(feature = "parallel"))]
     {
         items.iter().map(f).collect()
+    }
+}
+
+/// `f(k, chunk)` for the `k`-th consecutive chunk of `chunk` items (the last may be shorter), in
+/// parallel when the `parallel` feature is on; the results come back in chunk order either way.
+pub(crate) fn map_chunks_mut<T: Send, R: Send>(
+    items: &mut [T],
+    chunk: usize,
+    f: impl Fn(usize, &mut [T]) -> R + Sync + Send,
+) -> Vec<R> {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        items
+            .par_chunks_mut(chunk.max(1))
+            .enumerate()
+            .map(|(k, c)| f(k, c))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        items
+            .chunks_mut(chunk.max(1))
+            .enumerate()
+            .map(|(k, c)| f(k, c))
+            .collect()
     }
 }
 

@@ -197,6 +197,22 @@ fn exponential_boxes() -> Vec<Aabb> {
         .collect()
 }
 
+/// Rays aimed at the first 500 boxes, which may overlap (a ray may meet another box first), hit what
+/// brute force over all boxes hits first.
+fn closest_boxes_match_brute_force(bvh: &Bvh, boxes: &[Aabb]) {
+    for b in &boxes[..500] {
+        let ray = Ray::new(b.centroid() - Vec3::Z * 5.0, Vec3::Z);
+        let entry = |id: u32| ray.intersect_aabb(&boxes[id as usize]).map(|(t, _)| t);
+        let brute = (0..boxes.len() as u32)
+            .filter_map(entry)
+            .min_by(f32::total_cmp);
+        let hit = bvh.closest_hit(&ray, |_, id, t_max| {
+            entry(id).filter(|&t| t < t_max).map(|t| (t, id))
+        });
+        assert_eq!(hit.map(|h| h.0), brute);
+    }
+}
+
 /// Finds every box with a ray aimed at it, the boxes being custom primitives of the tree.
 fn find_every_box(bvh: &Bvh, boxes: &[Aabb]) {
     for (i, b) in boxes.iter().enumerate() {
@@ -302,24 +318,18 @@ fn one_per_leaf_finds_every_box_and_stays_near_the_exact_sweep() {
             Aabb::new(c - e, c + e)
         })
         .collect();
-    let bvh = build_valid(&boxes, &one_per_leaf());
+    let bvh = one_per_leaf_near_the_exact_sweep(&boxes);
     assert_eq!(bvh.stats().leaves, boxes.len());
-    // The boxes overlap, so a ray aimed at one may meet another first: check against brute force.
-    for b in &boxes[..500] {
-        let ray = Ray::new(b.centroid() - Vec3::Z * 5.0, Vec3::Z);
-        let entry = |id: u32| ray.intersect_aabb(&boxes[id as usize]).map(|(t, _)| t);
-        let brute = (0..boxes.len() as u32)
-            .filter_map(entry)
-            .min_by(f32::total_cmp);
-        let hit = bvh.closest_hit(&ray, |_, id, t_max| {
-            entry(id).filter(|&t| t < t_max).map(|t| (t, id))
-        });
-        assert_eq!(hit.map(|h| h.0), brute);
-    }
-    // Leaves of two go through the general driver, whose small nodes take the exact sweep: the binned
-    // small nodes of one primitive per leaf cost little quality.
+}
+
+/// Builds one per leaf over `boxes`, checks its closest hits against brute force, and its SAH cost
+/// against leaves of two, which go through the general driver, whose small nodes take the exact
+/// sweep: the binned small nodes of one primitive per leaf cost little quality.
+fn one_per_leaf_near_the_exact_sweep(boxes: &[Aabb]) -> Bvh {
+    let bvh = build_valid(boxes, &one_per_leaf());
+    closest_boxes_match_brute_force(&bvh, boxes);
     let pairs = build_valid(
-        &boxes,
+        boxes,
         &BuildConfig {
             max_leaf_size: 2,
             ..one_per_leaf()
@@ -327,6 +337,31 @@ fn one_per_leaf_finds_every_box_and_stays_near_the_exact_sweep() {
     );
     let (one, two) = (bvh.stats().sah_cost, pairs.stats().sah_cost);
     assert!(one < two * 1.1, "one per leaf {one}, up to two {two}");
+    bvh
+}
+
+#[test]
+fn one_per_leaf_over_flat_layouts_stays_near_the_exact_sweep() {
+    // One per leaf leaves out an axis along which the centroids spread less than an eighth as far as
+    // along the widest: instances on a ground plane, and (where that axis does separate them) two
+    // floors of instances, 10 apart over a 100 x 100 square.
+    let mut rng = Rng(16);
+    let instance = |rng: &mut Rng, floor: f32| {
+        let c = Vec3::new(
+            rng.range(0.0, 100.0),
+            floor + rng.range(0.0, 1.0),
+            rng.range(0.0, 100.0),
+        );
+        let e = Vec3::splat(rng.range(0.3, 1.0));
+        Aabb::new(c - e, c + e)
+    };
+    let ground: Vec<Aabb> = (0..4000).map(|_| instance(&mut rng, 0.0)).collect();
+    let floors: Vec<Aabb> = (0..4000)
+        .map(|i| instance(&mut rng, 10.0 * (i % 2) as f32))
+        .collect();
+    for boxes in [ground, floors] {
+        one_per_leaf_near_the_exact_sweep(&boxes);
+    }
 }
 
 #[test]

@@ -4,7 +4,7 @@
 mod common;
 
 use boxwood::glam::{Affine3A, Quat};
-use boxwood::scene::{CustomHit, GeometryId, Instance, Scene, UpdatePolicy};
+use boxwood::scene::{CustomHit, GeometryId, Instance, Scene, SceneStats, UpdatePolicy};
 use boxwood::{Aabb, BuildConfig, Error, Ray, TriangleMesh, Vec3};
 use common::{brute_closest, sphere, triangle_soup, Rng};
 
@@ -239,7 +239,15 @@ fn bad_input_is_a_clear_error() {
         scene.commit(),
         Err(Error::InstanceBoxOverflow { .. })
     ));
-    assert_eq!(scene.stats(), before);
+    // Only the builder's scratch may have grown.
+    let after = scene.stats();
+    assert_eq!(
+        SceneStats {
+            tlas_build_bytes: before.tlas_build_bytes,
+            ..after
+        },
+        before
+    );
     assert!(scene.intersect(&down_z(0.5, 0.5)).is_some());
 }
 

@@ -12,7 +12,7 @@
 use super::binned_sah::{Bin, BinnedSplit, Bins};
 use super::partition::{count_median, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
-use super::top_down::{prim_refs, run_bounds, PARALLEL_PASS_CHUNK};
+use super::top_down::{prim_refs, run_bounds};
 use super::BuildConfig;
 use crate::{parallel, Aabb, Bvh, Node};
 use glam::Vec3;
@@ -21,19 +21,39 @@ use glam::Vec3;
 /// (count medians below it), as in the general driver. The SAH costs do not matter: every leaf holds one
 /// primitive.
 pub(crate) fn build(boxes: &[Aabb], centroids: &[Vec3], config: &BuildConfig) -> Bvh {
-    let n = boxes.len();
-    if n == 0 {
-        return Bvh::default();
-    }
     let mut prims = prim_refs(boxes, centroids);
-    let mut spare = parallel::map_indices(n, PARALLEL_PASS_CHUNK, |i| prims[i]);
     let bounds = run_bounds(&prims);
+    let mut bvh = Bvh::default();
+    build_into(&mut bvh, &mut prims, &mut Vec::new(), bounds, config);
+    bvh
+}
+
+/// [`build`] over records made by the caller (whose ids become the primitive order), `bounds` being
+/// theirs, into `bvh`'s own storage; `spare` is room to partition into. A caller that keeps `bvh`,
+/// `prims` and `spare` from one build to the next (a scene's top level) allocates nothing.
+pub(crate) fn build_into(
+    bvh: &mut Bvh,
+    prims: &mut [PrimRef],
+    spare: &mut Vec<PrimRef>,
+    bounds: RunBounds,
+    config: &BuildConfig,
+) {
+    let n = prims.len();
+    if n == 0 {
+        *bvh = Bvh::default();
+        return;
+    }
+    // Only the room matters: every pass writes the part it reads back.
+    if spare.len() < n {
+        *spare = bytemuck::zeroed_vec(n);
+    }
+    let spare = &mut spare[..n];
     // Nodes are written where they stay: no node array to copy into the tree afterwards.
-    Bvh::from_node_writer(2 * n - 1, vec![0; n], |nodes, prim_indices| {
+    bvh.rewrite_nodes(2 * n - 1, n, |nodes, prim_indices| {
         let (root, descendants) = nodes.split_at_mut(1);
         let task = Task {
-            prims: &mut prims,
-            spare: &mut spare,
+            prims,
+            spare,
             ids: prim_indices,
             first: 0,
             bounds,
@@ -61,9 +81,11 @@ struct Task<'a> {
     slot_base: u32,
 }
 
-/// Bins per axis for a node of `n` primitives: about one per two primitives, at most `max`.
+/// Bins per axis for a node of `n` primitives: one per three primitives, at most `max`. One per two
+/// gives a SAH cost 0.3 % lower (10,000 scattered instances) for 4 % more work: most nodes are
+/// small, and each bin costs the sweep over it.
 fn bin_count(n: usize, max: usize) -> usize {
-    (n / 2).clamp(2, max)
+    (n / 3).clamp(2, max)
 }
 
 /// Builds a subtree into its slots; returns its root node and the depth of its deepest leaf. Half of
@@ -165,7 +187,7 @@ fn split(
             return (exhaustive_split(prims), false);
         }
         let count = bin_count(prims.len(), config.bins);
-        let binned = BinnedSplit::find(prims, bounds, count, bins)
+        let binned = BinnedSplit::find(prims, bounds, count, bins, true)
             .and_then(|s| s.partition_into(prims, spare));
         if let Some(partition) = binned {
             return (partition, true);
@@ -180,6 +202,14 @@ fn split(
 fn exhaustive_split(prims: &mut [PrimRef]) -> Partition {
     let n = prims.len();
     debug_assert!((2..=EXHAUSTIVE_MAX).contains(&n));
+    if n == 2 {
+        // One split only, in the order given: a third of all interior nodes.
+        return Partition {
+            left_count: 1,
+            left: RunBounds::of(&prims[..1]),
+            right: RunBounds::of(&prims[1..]),
+        };
+    }
     // A split is the bit mask of its left side; the last primitive always goes right, so each split
     // is tried once. Costs are finite (the boxes are) or, for boxes near `f32::MAX`, infinite, in
     // which case the first split stands.

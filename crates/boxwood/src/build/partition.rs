@@ -56,10 +56,15 @@ pub(crate) fn partition_into(
     let dst = &mut dst[..n];
     let (mut left, mut right) = (0, n);
     for p in src {
-        let is_left = goes_left(p);
-        // Both stores are in bounds: `left` counts the lefts so far and `right` is above it.
-        dst[left] = *p;
-        dst[right - 1] = *p;
+        let p = *p;
+        let is_left = goes_left(&p);
+        // After `i` primitives, `left + (n - right) == i < n`, so `left <= i < right` and both
+        // stores are in bounds.
+        debug_assert!(left < right && right <= n);
+        unsafe {
+            *dst.get_unchecked_mut(left) = p;
+            *dst.get_unchecked_mut(right - 1) = p;
+        }
         left += usize::from(is_left);
         right -= usize::from(!is_left);
     }

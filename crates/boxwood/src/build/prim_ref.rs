@@ -6,7 +6,7 @@ use crate::Aabb;
 
 /// One primitive as a builder sees it. Builders move these rather than indices, so every pass over a
 /// node's primitives reads memory in sequence.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, bytemuck::Zeroable)]
 pub(crate) struct PrimRef {
     pub min: Vec3A,
     pub max: Vec3A,
@@ -41,7 +41,6 @@ impl RunBounds {
     }
 
     /// Merges the bounds of two runs (of parallel passes).
-    #[cfg(feature = "parallel")]
     pub fn union(&self, o: &RunBounds) -> RunBounds {
         RunBounds {
             min: self.min.min(o.min),

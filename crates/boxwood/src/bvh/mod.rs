@@ -89,6 +89,25 @@ impl Bvh {
         bvh
     }
 
+    /// [`Bvh::from_node_writer`] into this tree's own storage, for a tree rebuilt again and again (a
+    /// scene's top level): `write` overwrites all `node_count` nodes and the `prim_count` entries of
+    /// the primitive order, so nothing is allocated or cleared when the sizes stay the same.
+    pub(crate) fn rewrite_nodes(
+        &mut self,
+        node_count: usize,
+        prim_count: usize,
+        write: impl FnOnce(&mut [Node], &mut [u32]) -> u32,
+    ) {
+        self.lines
+            .resize(node_count.div_ceil(2) + 1, bytemuck::Zeroable::zeroed());
+        self.prim_indices.resize(prim_count, 0);
+        self.node_count = node_count;
+        self.depth = write(
+            nodes_of(&mut self.lines, node_count),
+            &mut self.prim_indices,
+        );
+    }
+
     #[inline(always)]
     pub fn nodes(&self) -> &[Node] {
         let flat: &[Node] = bytemuck::cast_slice(&self.lines);
@@ -97,6 +116,11 @@ impl Bvh {
 
     pub(crate) fn nodes_mut(&mut self) -> &mut [Node] {
         nodes_of(&mut self.lines, self.node_count)
+    }
+
+    /// Renames the primitives: entry `k` of the primitive order becomes `f(entry)`.
+    pub(crate) fn map_prim_indices(&mut self, f: impl Fn(u32) -> u32) {
+        self.prim_indices.iter_mut().for_each(|i| *i = f(*i));
     }
 
     /// `prim_indices()[k]` is the original index of the primitive in BVH position `k`; a leaf covers the

@@ -1,58 +1,66 @@
-//! The boxes a commit builds the TLAS over: one per live instance of a non-empty geometry.
+//! The boxes a commit builds the TLAS over: one per live instance of a non-empty geometry, written
+//! straight into the builder's records.
 
-use glam::Vec3;
-
+use super::Instance;
+use crate::build::prim_ref::{PrimRef, RunBounds};
 use crate::{parallel, Aabb, Error};
 
-/// Instances per task of the parallel passes: a few thousand instances still go to both threads.
+/// Instances per task of the parallel pass: a few thousand instances still go to both threads.
 const CHUNK: usize = 2048;
 
-/// The world boxes of the instances that go into the TLAS, in id order, with their centroids and ids.
-pub(crate) struct InstanceBoxes {
-    pub ids: Vec<u32>,
-    pub boxes: Vec<Aabb>,
-    pub centroids: Vec<Vec3>,
-}
-
-impl InstanceBoxes {
-    /// From the world box of every instance slot (empty for a removed instance or an empty
-    /// geometry). Fails on the first box that overflows `f32`.
-    pub fn gather(world: Vec<Aabb>) -> Result<Self, Error> {
-        // Per run: how many boxes it keeps and its first overflowing one.
-        let runs = parallel::map_chunks(&world, CHUNK, |run| {
-            let kept = run.iter().filter(|b| !b.is_empty()).count();
-            let overflow = run.iter().position(|b| !b.is_empty() && !b.is_finite());
-            (kept, overflow)
-        });
-        let overflow = runs
-            .iter()
-            .enumerate()
-            .find_map(|(r, &(_, at))| Some(r * CHUNK + at?));
-        if let Some(id) = overflow {
-            let b = world[id];
-            return Err(Error::InstanceBoxOverflow {
-                instance: id as u32,
-                min: b.min.to_array(),
-                max: b.max.to_array(),
+/// Fills `refs` (kept from commit to commit, so no allocation when the count stays the same) with one
+/// record per instance that goes into the TLAS, in id order: its world box, the box's centre as the
+/// centroid, and its id. Returns their bounds. The world boxes, their check and their bounds are one
+/// pass, on every thread; fails on the first box that overflows `f32`.
+pub(crate) fn instance_refs(
+    instances: &[Option<Instance>],
+    geometry_bounds: &[Aabb],
+    refs: &mut Vec<PrimRef>,
+) -> Result<RunBounds, Error> {
+    refs.resize(instances.len(), bytemuck::Zeroable::zeroed());
+    // Per run: how many instances it keeps, its first overflowing one and the bounds of the kept.
+    let runs = parallel::map_chunks_mut(refs, CHUNK, |k, run| {
+        let first = k * CHUNK;
+        let mut kept = 0;
+        let mut overflow = None;
+        let mut bounds = RunBounds::EMPTY;
+        for (j, r) in run.iter_mut().enumerate() {
+            let id = first + j;
+            let world = instances[id].as_ref().map_or(Aabb::EMPTY, |instance| {
+                let object = &geometry_bounds[instance.geometry.0 as usize];
+                instance.transform.transform_aabb(object)
             });
+            *r = PrimRef {
+                min: world.min.into(),
+                max: world.max.into(),
+                centroid: world.centroid(),
+                id: id as u32,
+            };
+            if world.is_empty() {
+                continue;
+            }
+            if !world.is_finite() {
+                overflow = overflow.or(Some(id));
+            }
+            kept += 1;
+            bounds.grow(r);
         }
-        let kept: usize = runs.iter().map(|&(kept, _)| kept).sum();
-        let (ids, boxes): (Vec<u32>, Vec<Aabb>) = if kept == world.len() {
-            // Every slot is live, the common case of a moving scene: the boxes stay where they are.
-            ((0..kept as u32).collect(), world)
-        } else {
-            world
-                .into_iter()
-                .enumerate()
-                .filter(|(_, b)| !b.is_empty())
-                .map(|(id, b)| (id as u32, b))
-                .unzip()
-        };
-        let centroids = parallel::map_indices(boxes.len(), CHUNK, |i| boxes[i].centroid());
-        Ok(Self {
-            ids,
-            boxes,
-            centroids,
-        })
+        (kept, overflow, bounds)
+    });
+    if let Some(id) = runs.iter().find_map(|&(_, overflow, _)| overflow) {
+        let r = &refs[id];
+        return Err(Error::InstanceBoxOverflow {
+            instance: id as u32,
+            min: r.min.to_array(),
+            max: r.max.to_array(),
+        });
     }
+    let kept: usize = runs.iter().map(|&(kept, _, _)| kept).sum();
+    if kept < refs.len() {
+        // Removed instances and empty geometries leave gaps: close them, in order.
+        refs.retain(|r| !Aabb::new(r.min.into(), r.max.into()).is_empty());
+    }
+    Ok(runs
+        .iter()
+        .fold(RunBounds::EMPTY, |all, &(_, _, run)| all.union(&run)))
 }

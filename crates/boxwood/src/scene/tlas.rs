@@ -4,9 +4,15 @@
 use glam::{Affine3A, Vec3};
 
 use super::geometry::{Blas, BlasHit};
-use super::{GeometryId, InstanceId};
+use super::instance_boxes::instance_refs;
+use super::{GeometryId, Instance, InstanceId};
+use crate::build::one_per_leaf;
+use crate::build::prim_ref::{PrimRef, RunBounds};
 use crate::geometry::ray_through;
 use crate::{parallel, Aabb, BuildConfig, BuilderKind, Bvh, Error, Ray};
+
+/// Leaves per task of the parallel pass that writes the entries.
+const ENTRY_CHUNK: usize = 2048;
 
 /// What a ray reports of the closest instance hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,7 +35,7 @@ pub struct SceneHit {
 }
 
 /// Per TLAS leaf, in BVH order, what the traversal needs of an instance as it was committed.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct TlasEntry {
     pub object_from_world: Affine3A,
     pub geometry: u32,
@@ -38,40 +44,105 @@ pub(crate) struct TlasEntry {
     pub mask: u32,
 }
 
+impl TlasEntry {
+    fn new(id: u32, instance: &Instance) -> Self {
+        TlasEntry {
+            object_from_world: *instance.transform.object_from_world(),
+            geometry: instance.geometry.0,
+            instance: id,
+            user_id: instance.user_id,
+            mask: instance.mask,
+        }
+    }
+}
+
 /// Instances' leaves hold one instance each: overlapping instance boxes are the rule, and every
 /// instance in a leaf costs a BLAS traversal, which the SAH's unit intersection cost underrates.
 const TLAS_LEAF_SIZE: u32 = 1;
 
+/// The TLAS and what its rebuild works in. A commit rebuilds it in place: the tree's storage, the
+/// entries and the builder's records stay allocated from one commit to the next.
 #[derive(Default)]
 pub(crate) struct Tlas {
     bvh: Bvh,
     entries: Vec<TlasEntry>,
+    /// The builder's records of the instances ([`Tlas::stage`]) and as much room again.
+    refs: Vec<PrimRef>,
+    spare: Vec<PrimRef>,
 }
 
+/// The bounds of the records [`Tlas::stage`] made, which [`Tlas::rebuild`] builds over.
+pub(crate) struct Staged(RunBounds);
+
 impl Tlas {
-    /// Builds over the instances' world boxes (finite, non-empty) and their centroids; `entry(i)`
-    /// describes the instance of box `i`, asked for in the tree's leaf order.
-    pub fn build(
-        boxes: &[Aabb],
-        centroids: &[Vec3],
+    /// Makes the records of the instances that go into the next tree (live instances of non-empty
+    /// geometries, whose bounds `geometry_bounds` gives), leaving the tree as it is. Fails when an
+    /// instance's world box overflows `f32`.
+    pub fn stage(
+        &mut self,
+        instances: &[Option<Instance>],
+        geometry_bounds: &[Aabb],
+    ) -> Result<Staged, Error> {
+        instance_refs(instances, geometry_bounds, &mut self.refs).map(Staged)
+    }
+
+    /// Rebuilds the tree over what [`Tlas::stage`] made of `instances` (the same ones).
+    pub fn rebuild(
+        &mut self,
+        staged: Staged,
+        instances: &[Option<Instance>],
         builder: BuilderKind,
-        entry: impl Fn(u32) -> TlasEntry + Sync,
-    ) -> Result<Self, Error> {
+    ) -> Result<(), Error> {
         let config = BuildConfig {
             max_leaf_size: TLAS_LEAF_SIZE,
             ..BuildConfig::new(builder)
         };
-        let bvh = Bvh::build_valid(boxes, centroids, &config)?;
-        let entries = parallel::map(bvh.prim_indices(), |&i| entry(i));
-        Ok(Self { bvh, entries })
+        if builder == BuilderKind::BinnedSah {
+            // The builder for one primitive per leaf, straight from the records, into the old
+            // tree's storage; the primitive order is of instance ids.
+            one_per_leaf::build_into(
+                &mut self.bvh,
+                &mut self.refs,
+                &mut self.spare,
+                staged.0,
+                &config,
+            );
+        } else {
+            let boxes = parallel::map(&self.refs, |r| Aabb::new(r.min.into(), r.max.into()));
+            let centroids = parallel::map(&self.refs, |r| r.centroid);
+            self.bvh = Bvh::build_valid(&boxes, &centroids, &config)?;
+            let refs = &self.refs;
+            self.bvh.map_prim_indices(|i| refs[i as usize].id);
+        }
+        self.entries
+            .resize(self.bvh.prim_indices().len(), TlasEntry::default());
+        parallel::map_into(
+            self.bvh.prim_indices(),
+            &mut self.entries,
+            ENTRY_CHUNK,
+            |&id| {
+                let instance = instances[id as usize]
+                    .as_ref()
+                    .expect("only live instances are staged");
+                TlasEntry::new(id, instance)
+            },
+        );
+        Ok(())
     }
 
     pub fn bvh(&self) -> &Bvh {
         &self.bvh
     }
 
+    /// The tree and its entries.
     pub fn bytes(&self) -> usize {
         self.bvh.stats().bytes + std::mem::size_of_val(self.entries.as_slice())
+    }
+
+    /// The room for the builder's records, kept for the next rebuild (it may have grown in a commit
+    /// that failed).
+    pub fn build_bytes(&self) -> usize {
+        (self.refs.capacity() + self.spare.capacity()) * std::mem::size_of::<PrimRef>()
     }
 
     pub fn bounds(&self) -> Aabb {

@@ -5,8 +5,7 @@ use glam::Affine3A;
 use super::batch::BATCH_CHUNK;
 use super::custom::CustomPrimitives;
 use super::geometry::{Blas, CustomBlas, TriangleBlas};
-use super::instance_boxes::InstanceBoxes;
-use super::tlas::{Tlas, TlasEntry};
+use super::tlas::Tlas;
 use super::{GeometryId, Instance, InstanceId, SceneHit, Update, UpdatePolicy};
 use crate::{parallel, Aabb, BuildConfig, BuilderKind, Error, Ray, Transform, TriangleMesh};
 
@@ -77,11 +76,16 @@ pub struct SceneStats {
     pub blas_bytes: usize,
     /// The TLAS tree and its per-instance records.
     pub tlas_bytes: usize,
+    /// What the TLAS builder keeps from one commit to the next, so that moving instances allocates
+    /// nothing: room for two 48-byte records per instance (not part of the committed state: a commit
+    /// that fails may grow it).
+    pub tlas_build_bytes: usize,
 }
 
 impl SceneStats {
+    /// Everything the scene holds.
     pub fn bytes(&self) -> usize {
-        self.blas_bytes + self.tlas_bytes
+        self.blas_bytes + self.tlas_bytes + self.tlas_build_bytes
     }
 }
 
@@ -291,24 +295,21 @@ impl Scene {
         if !self.dirty {
             return Ok(CommitReport::default());
         }
+        // Its passes are parallel: run them all on the pool, rather than each handing the work over
+        // from the caller's thread and back.
+        parallel::on_pool(|| self.apply_staged())
+    }
+
+    /// [`Scene::commit`] once something is staged.
+    fn apply_staged(&mut self) -> Result<CommitReport, Error> {
         // Every box first, from the geometries' bounds as they will be: the only failure happens before
-        // anything changes. The transforms run in parallel; the live instances are then gathered in
-        // id order.
+        // anything changes. The world boxes are made in one parallel pass, straight into the TLAS
+        // builder's records.
         let mut bounds: Vec<Aabb> = self.geometries.iter().map(Blas::bounds).collect();
         for (g, mesh, _) in &self.pending_updates {
             bounds[g.0 as usize] = mesh.bounds();
         }
-        let world = parallel::map(&self.instances, |instance| {
-            instance.as_ref().map_or(Aabb::EMPTY, |instance| {
-                let object = &bounds[instance.geometry.0 as usize];
-                instance.transform.transform_aabb(object)
-            })
-        });
-        let InstanceBoxes {
-            ids,
-            boxes,
-            centroids,
-        } = InstanceBoxes::gather(world)?;
+        let staged = self.tlas.stage(&self.instances, &bounds)?;
         let mut report = CommitReport {
             tlas_rebuilt: true,
             geometry_updates: Vec::with_capacity(self.pending_updates.len()),
@@ -319,20 +320,8 @@ impl Scene {
             };
             report.geometry_updates.push((g, t.update(mesh, policy)?));
         }
-        let instances = &self.instances;
-        self.tlas = Tlas::build(&boxes, &centroids, self.tlas_builder, |i| {
-            let id = ids[i as usize];
-            let instance = instances[id as usize]
-                .as_ref()
-                .expect("only live instances have boxes");
-            TlasEntry {
-                object_from_world: *instance.transform.object_from_world(),
-                geometry: instance.geometry.0,
-                instance: id,
-                user_id: instance.user_id,
-                mask: instance.mask,
-            }
-        })?;
+        self.tlas
+            .rebuild(staged, &self.instances, self.tlas_builder)?;
         self.free_ids.append(&mut self.removed_ids);
         self.committed_instances = self.live_instances;
         self.dirty = false;
@@ -394,6 +383,7 @@ impl Scene {
             tlas_leaves: tlas.leaves,
             blas_bytes: self.geometries.iter().map(Blas::bytes).sum(),
             tlas_bytes: self.tlas.bytes(),
+            tlas_build_bytes: self.tlas.build_bytes(),
         }
     }
 
