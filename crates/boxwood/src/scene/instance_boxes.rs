@@ -5,8 +5,9 @@ use super::Instance;
 use crate::build::prim_ref::{PrimRef, RunBounds};
 use crate::{parallel, Aabb, Error};
 
-/// Instances per task of the parallel pass: a few thousand instances still go to both threads.
-const CHUNK: usize = 2048;
+/// Instances per task of the parallel pass: a few thousand instances still go to both threads, and
+/// 10,000 make ten tasks, which two threads share evenly.
+const CHUNK: usize = 1024;
 
 /// Fills `refs` (kept from commit to commit, so no allocation when the count stays the same) with one
 /// record per instance that goes into the TLAS, in id order: its world box, the box's centre as the
