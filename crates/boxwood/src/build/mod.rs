@@ -117,8 +117,9 @@ pub struct BuildConfig {
     /// No leaf holds more primitives than this (1 to 255). The SAH may stop splitting earlier.
     ///
     /// With 1 the binned SAH takes a builder of its own (a scene's top level is built so): every node
-    /// is written where it stays and small nodes are binned with fewer bins instead of swept exactly,
-    /// about 1.5x faster for a SAH cost within a few per cent.
+    /// is written where it stays, small nodes are binned with fewer bins instead of swept exactly, and
+    /// an axis along which the centroids spread under an eighth as far as along the widest is left
+    /// out (instances on a ground plane); about 1.5x faster for a SAH cost within a few per cent.
     pub max_leaf_size: u32,
     /// Depth guard: below this depth nodes split at the count median, which bounds the depth by
     /// `max_depth + log2(primitives)` whatever the input.
