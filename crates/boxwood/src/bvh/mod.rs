@@ -116,9 +116,11 @@ impl Bvh {
             self.storage = NodeStorage::default(); // freed first, so that the allocator may reuse it
             self.storage = NodeStorage::zeroed(slots);
         }
-        if self.prim_indices.len() != primitive_count {
+        if self.prim_indices.capacity() < primitive_count {
             self.prim_indices = Vec::new();
             self.prim_indices = bytemuck::zeroed_vec(primitive_count);
+        } else {
+            self.prim_indices.resize(primitive_count, 0);
         }
         let room = &mut self.storage.slots_mut()[..slots];
         let (node_count, depth) = write(room, &mut self.prim_indices);
@@ -130,6 +132,20 @@ impl Bvh {
         }
     }
 
+    /// [`Bvh::from_node_writer`] into this tree's own storage, for a tree rebuilt again and again (a
+    /// scene's top level): `write` overwrites all `node_count` nodes and the `prim_count` entries of
+    /// the primitive order, so nothing is allocated or cleared when the sizes stay the same.
+    pub(crate) fn rewrite_nodes(
+        &mut self,
+        node_count: usize,
+        prim_count: usize,
+        write: impl FnOnce(&mut [Node], &mut [u32]) -> u32,
+    ) {
+        self.write_in_place(node_count, prim_count, false, |nodes, prim_indices| {
+            (node_count, write(nodes, prim_indices))
+        });
+    }
+
     #[inline(always)]
     pub fn nodes(&self) -> &[Node] {
         &self.storage.slots()[..self.node_count]
@@ -137,6 +153,11 @@ impl Bvh {
 
     pub(crate) fn nodes_mut(&mut self) -> &mut [Node] {
         &mut self.storage.slots_mut()[..self.node_count]
+    }
+
+    /// Renames the primitives: entry `k` of the primitive order becomes `f(entry)`.
+    pub(crate) fn map_prim_indices(&mut self, f: impl Fn(u32) -> u32) {
+        self.prim_indices.iter_mut().for_each(|i| *i = f(*i));
     }
 
     /// `prim_indices()[k]` is the original index of the primitive in BVH position `k`; a leaf covers the
