@@ -22,6 +22,8 @@ pub(crate) trait Simd<const W: usize> {
     unsafe fn min(a: Self::F, b: Self::F) -> Self::F;
     /// `a` where `a > b`, else `b`.
     unsafe fn max(a: Self::F, b: Self::F) -> Self::F;
+    /// The correctly rounded square root (IEEE, as `sqrtps`).
+    unsafe fn sqrt(a: Self::F) -> Self::F;
     unsafe fn le(a: Self::F, b: Self::F) -> u32;
     unsafe fn lt(a: Self::F, b: Self::F) -> u32;
     unsafe fn eq(a: Self::F, b: Self::F) -> u32;
@@ -79,6 +81,10 @@ impl<const W: usize> Simd<W> for Scalar {
     #[inline(always)]
     unsafe fn max(a: [f32; W], b: [f32; W]) -> [f32; W] {
         lanes(a, b, max_num)
+    }
+    #[inline(always)]
+    unsafe fn sqrt(a: [f32; W]) -> [f32; W] {
+        a.map(f32::sqrt)
     }
     #[inline(always)]
     unsafe fn le(a: [f32; W], b: [f32; W]) -> u32 {

@@ -38,7 +38,7 @@ macro_rules! register_cmps {
 /// into a lane mask.
 macro_rules! register_ops {
     ($w:literal, $f:ty, $loadu:ident, $storeu:ident, $set1:ident, $add:ident, $sub:ident, $mul:ident,
-     $div:ident, $min:ident, $max:ident, $cmp:ident) => {
+     $div:ident, $min:ident, $max:ident, $sqrt:ident, $cmp:ident) => {
         type F = $f;
         #[inline(always)]
         unsafe fn splat(x: f32) -> $f {
@@ -55,6 +55,10 @@ macro_rules! register_ops {
             out
         }
         register_binary!($f, add $add, sub $sub, mul $mul, div $div, min $min, max $max);
+        #[inline(always)]
+        unsafe fn sqrt(a: $f) -> $f {
+            $sqrt(a)
+        }
         register_cmps!($f, $cmp, le _CMP_LE_OQ, lt _CMP_LT_OQ, eq _CMP_EQ_OQ, ne _CMP_NEQ_UQ);
     };
 }
@@ -99,6 +103,7 @@ impl Simd<4> for Sse4 {
         _mm_div_ps,
         _mm_min_ps,
         _mm_max_ps,
+        _mm_sqrt_ps,
         sse_cmp
     );
 }
@@ -116,6 +121,7 @@ impl Simd<4> for Avx512x4 {
         _mm_div_ps,
         _mm_min_ps,
         _mm_max_ps,
+        _mm_sqrt_ps,
         avx512_cmp4
     );
 }
@@ -133,6 +139,7 @@ impl Simd<8> for Avx8 {
         _mm256_div_ps,
         _mm256_min_ps,
         _mm256_max_ps,
+        _mm256_sqrt_ps,
         avx_cmp
     );
 }
@@ -150,6 +157,7 @@ impl Simd<8> for Avx512x8 {
         _mm256_div_ps,
         _mm256_min_ps,
         _mm256_max_ps,
+        _mm256_sqrt_ps,
         avx512_cmp8
     );
 }
@@ -200,5 +208,9 @@ impl Simd<8> for SsePair {
         out
     }
     pair_ops!(add _mm_add_ps, sub _mm_sub_ps, mul _mm_mul_ps, div _mm_div_ps, min _mm_min_ps, max _mm_max_ps);
+    #[inline(always)]
+    unsafe fn sqrt(a: Pair) -> Pair {
+        (_mm_sqrt_ps(a.0), _mm_sqrt_ps(a.1))
+    }
     pair_cmps!(le _CMP_LE_OQ, lt _CMP_LT_OQ, eq _CMP_EQ_OQ, ne _CMP_NEQ_UQ);
 }

@@ -1,6 +1,12 @@
-//! The closest triangle to a point on a [`PointTree`]: all children's box distances at once, the
-//! nearest child next, a search radius that shrinks, and a branch-free SIMD distance to the four
-//! triangles of a block at once.
+//! The closest triangle to a point on a [`PointTree`]: all children's bounds at once (the larger of
+//! the distances to the child's box and to its cylinder), the nearest child next, a search radius
+//! that shrinks, and a branch-free SIMD distance to the four triangles of a block at once.
+//!
+//! The cylinder distance is computed in `f32` and so are the triangle distances; so that rounding
+//! never lets it exceed a triangle's computed distance (which would change the answer), both the
+//! radius and the half height are grown by a slack of `2^-17` times the largest coordinate magnitude
+//! of the point and the mesh, far above either computation's error (a few dozen units in the last
+//! place of those magnitudes).
 //!
 //! The block distance is, lane by lane, the distance to the triangle's plane where the point projects
 //! inside the triangle (by the precomputed barycentric rows), else the nearest of its three edges: the
@@ -11,8 +17,7 @@
 use glam::Vec3;
 
 use super::lanes::{Lanes, Scalar, Simd, Width};
-use super::node::WideNode;
-use super::point_tree::{PointBlock, PointTree};
+use super::point_tree::{PointBlock, PointNode, PointTree};
 use super::simd::SimdPath;
 use crate::geometry::{closest_point_on_triangle, TrianglePoint};
 use crate::query::{Entry, InlineStack};
@@ -28,13 +33,16 @@ pub(crate) struct NearestTriangle {
     pub point: TrianglePoint,
 }
 
+/// The cylinders' slack per unit of coordinate magnitude (see the module comment).
+const CYLINDER_SLACK: f32 = 1.0 / (1 << 17) as f32;
+
 #[inline(always)]
-unsafe fn sub3<S: Simd<4>>(a: [S::F; 3], b: [S::F; 3]) -> [S::F; 3] {
+unsafe fn sub3<S: Simd<N>, const N: usize>(a: [S::F; 3], b: [S::F; 3]) -> [S::F; 3] {
     [S::sub(a[0], b[0]), S::sub(a[1], b[1]), S::sub(a[2], b[2])]
 }
 
 #[inline(always)]
-unsafe fn dot3<S: Simd<4>>(a: [S::F; 3], b: [S::F; 3]) -> S::F {
+unsafe fn dot3<S: Simd<N>, const N: usize>(a: [S::F; 3], b: [S::F; 3]) -> S::F {
     S::add(
         S::add(S::mul(a[0], b[0]), S::mul(a[1], b[1])),
         S::mul(a[2], b[2]),
@@ -46,11 +54,44 @@ unsafe fn dot3<S: Simd<4>>(a: [S::F; 3], b: [S::F; 3]) -> S::F {
 unsafe fn segment_distance<S: Simd<4>>(v: [S::F; 3], e: [S::F; 3]) -> S::F {
     // `min` and `max` keep their second operand on NaN, so a zero-length edge clamps to a corner.
     let t = S::max(
-        S::min(S::div(dot3::<S>(v, e), dot3::<S>(e, e)), S::splat(1.0)),
+        S::min(S::div(dot3::<S, 4>(v, e), dot3::<S, 4>(e, e)), S::splat(1.0)),
         S::splat(0.0),
     );
     let r = [0, 1, 2].map(|k| S::sub(v[k], S::mul(e[k], t)));
-    dot3::<S>(r, r)
+    dot3::<S, 4>(r, r)
+}
+
+/// The squared lower bound of the distance from `p` to each child of `node`: the larger of the
+/// distances to its box and to its cylinder (grown by `slack`), and the box distance alone (infinite
+/// for an empty lane).
+#[inline(always)]
+unsafe fn child_bounds<S: Simd<W>, const W: usize>(
+    node: &PointNode<W>,
+    p: &[S::F; 3],
+    slack: S::F,
+) -> (S::F, S::F) {
+    let zero = S::splat(0.0);
+    let mut boxed = zero;
+    for (axis, &p) in p.iter().enumerate() {
+        let below = S::sub(S::load(&node.boxes.bounds[axis]), p);
+        let above = S::sub(p, S::load(&node.boxes.bounds[axis + 3]));
+        let gap = S::max(S::max(below, above), zero);
+        boxed = S::add(boxed, S::mul(gap, gap));
+    }
+    let row = |r: &[[f32; W]; 3]| [0, 1, 2].map(|k| S::load(&r[k]));
+    let (q, axis) = (sub3::<S, W>(*p, row(&node.centre)), row(&node.axis));
+    let height = dot3::<S, W>(q, axis);
+    let lateral = [0, 1, 2].map(|k| S::sub(q[k], S::mul(height, axis[k])));
+    let distance = S::sqrt(dot3::<S, W>(lateral, lateral));
+    let height = S::max(height, S::sub(zero, height));
+    let over = S::max(
+        S::sub(height, S::add(S::load(&node.half_height), slack)),
+        zero,
+    );
+    let out = S::max(S::sub(distance, S::add(S::load(&node.radius), slack)), zero);
+    let cylinder = S::add(S::mul(over, over), S::mul(out, out));
+    // `max` keeps its second operand on NaN: the box bound where the cylinder's overflowed.
+    (S::max(cylinder, boxed), boxed)
 }
 
 /// The squared distances from `p` to the four triangles of `block` (NaN in unused lanes), and the
@@ -67,22 +108,22 @@ unsafe fn block_distances<S: Simd<4>>(
         row(&block.corners[1]),
         row(&block.corners[2]),
     );
-    let (ap, bp) = (sub3::<S>(*p, a), sub3::<S>(*p, b));
+    let (ap, bp) = (sub3::<S, 4>(*p, a), sub3::<S, 4>(*p, b));
     let edges = S::min(
-        segment_distance::<S>(ap, sub3::<S>(b, a)),
+        segment_distance::<S>(ap, sub3::<S, 4>(b, a)),
         S::min(
-            segment_distance::<S>(ap, sub3::<S>(c, a)),
-            segment_distance::<S>(bp, sub3::<S>(c, b)),
+            segment_distance::<S>(ap, sub3::<S, 4>(c, a)),
+            segment_distance::<S>(bp, sub3::<S, 4>(c, b)),
         ),
     );
     // Inside: the projection's barycentrics are all non-negative.
     let (u, v) = (
-        dot3::<S>(row(&block.u_row), ap),
-        dot3::<S>(row(&block.v_row), ap),
+        dot3::<S, 4>(row(&block.u_row), ap),
+        dot3::<S, 4>(row(&block.v_row), ap),
     );
     let (zero, one) = (S::splat(0.0), S::splat(1.0));
     let inside = S::le(zero, u) & S::le(zero, v) & S::le(S::add(u, v), one);
-    let height = dot3::<S>(row(&block.normal), ap);
+    let height = dot3::<S, 4>(row(&block.normal), ap);
     let plane = S::mul(height, height);
     let bound = S::splat(limit);
     let within = (inside & S::le(plane, bound)) | (!inside & S::le(edges, bound));
@@ -103,22 +144,23 @@ unsafe fn block_distances<S: Simd<4>>(
 /// The CPU must support `NS` and `TS`.
 #[inline(always)]
 unsafe fn closest<NS: Simd<W>, TS: Simd<4>, const W: usize>(
-    nodes: &[WideNode<W>],
-    blocks: &[PointBlock],
-    depth: u32,
+    tree: &PointTree<W>,
     point: Vec3,
     mut limit: f32,
 ) -> Option<NearestTriangle> {
+    let (nodes, blocks) = (&tree.nodes[..], &tree.blocks[..]);
     if nodes.is_empty() {
         return None;
     }
     let node_p = point.to_array().map(|x| NS::splat(x));
     let tri_p = point.to_array().map(|x| TS::splat(x));
-    let (zero, infinity) = (NS::splat(0.0), NS::splat(f32::INFINITY));
+    let slack = NS::splat(CYLINDER_SLACK * point.abs().max_element().max(tree.magnitude));
+    let infinity = NS::splat(f32::INFINITY);
     // The block and lane of the nearest triangle so far.
     let mut best: Option<(usize, usize)> = None;
     // Each level leaves at most W - 1 siblings behind.
-    let mut stack = InlineStack::<STACK_INLINE>::with_capacity((depth as usize + 1) * (W - 1) + 2);
+    let mut stack =
+        InlineStack::<STACK_INLINE>::with_capacity((tree.depth as usize + 1) * (W - 1) + 2);
     let mut current = Entry {
         node: 0,
         count: 0,
@@ -127,16 +169,11 @@ unsafe fn closest<NS: Simd<W>, TS: Simd<4>, const W: usize>(
     loop {
         if current.count == 0 {
             let node = &nodes[current.node as usize];
-            let mut d = zero;
-            for (axis, &p) in node_p.iter().enumerate() {
-                let below = NS::sub(NS::load(&node.bounds[axis]), p);
-                let above = NS::sub(p, NS::load(&node.bounds[axis + 3]));
-                let gap = NS::max(NS::max(below, above), zero);
-                d = NS::add(d, NS::mul(gap, gap));
-            }
+            let (d, boxed) = child_bounds::<NS, W>(node, &node_p, slack);
             // Empty lanes (inverted boxes) are infinitely far even when the radius is infinite.
-            let mut mask = NS::le(d, NS::splat(limit)) & NS::lt(d, infinity);
+            let mut mask = NS::le(d, NS::splat(limit)) & NS::lt(boxed, infinity);
             let d = NS::store(d);
+            let node = &node.boxes;
             if mask != 0 {
                 // The nearest child next; the others wait unsorted (the radius found below the
                 // nearest usually drops most of them when popped).
@@ -211,22 +248,21 @@ where
         limit: f32,
         simd: SimdPath,
     ) -> Option<NearestTriangle> {
-        let (n, b, d) = (&self.nodes[..], &self.blocks[..], self.depth);
         // SAFETY: `simd` is available (the caller's contract, as `SimdPath::checked` gives).
         unsafe {
             match simd {
-                SimdPath::Scalar => closest::<Scalar, Scalar, W>(n, b, d, point, limit),
+                SimdPath::Scalar => closest::<Scalar, Scalar, W>(self, point, limit),
                 SimdPath::Sse => {
                     closest::<<Width<W> as Lanes<W>>::Sse, <Width<4> as Lanes<4>>::Sse, W>(
-                        n, b, d, point, limit,
+                        self, point, limit,
                     )
                 }
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => x86::closest_avx2(n, b, d, point, limit),
+                SimdPath::Avx2 => x86::closest_avx2(self, point, limit),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => x86::closest_avx512(n, b, d, point, limit),
+                SimdPath::Avx512 => x86::closest_avx512(self, point, limit),
                 #[cfg(not(target_arch = "x86_64"))]
-                _ => closest::<Scalar, Scalar, W>(n, b, d, point, limit),
+                _ => closest::<Scalar, Scalar, W>(self, point, limit),
             }
         }
     }
@@ -241,9 +277,7 @@ mod x86 {
         ($name:ident, $features:literal, $lanes:ident) => {
             #[target_feature(enable = $features)]
             pub(super) unsafe fn $name<const W: usize>(
-                nodes: &[WideNode<W>],
-                blocks: &[PointBlock],
-                depth: u32,
+                tree: &PointTree<W>,
                 point: Vec3,
                 limit: f32,
             ) -> Option<NearestTriangle>
@@ -251,7 +285,7 @@ mod x86 {
                 Width<W>: Lanes<W>,
             {
                 closest::<<Width<W> as Lanes<W>>::$lanes, <Width<4> as Lanes<4>>::$lanes, W>(
-                    nodes, blocks, depth, point, limit,
+                    tree, point, limit,
                 )
             }
         };

@@ -5,11 +5,15 @@
 //! leaves are near each other, and whole leaves stay together where they fit), so nearly every lane
 //! holds a triangle; a binned SAH tree with one block per leaf is built over the blocks' boxes and
 //! collapsed into `W`-wide nodes, the largest child opened first.
-
+//!
+//! Each child also has a bounding cylinder (a flat disc for a patch of surface): its axis is the
+//! child's mean normal. For a point off a surface, the box of a patch beside the nearest one is often
+//! closer than the nearest triangle (a tilted patch's box reaches out of the surface), while the
+//! cylinder is not: the search takes the larger of the two distances as the child's bound.
 use glam::{DVec3, Vec3};
 
 use super::node::WideNode;
-use crate::{Aabb, BuildConfig, Bvh, Error};
+use crate::{Aabb, BuildConfig, Bvh, Error, Node};
 
 /// Four triangles SoA (`[row][axis][lane]`): the corners `a, b, c`, the unit normal, and the rows
 /// `u_row, v_row` that give the barycentrics of a point's projection, `u = u_row . (p - a)` (the
@@ -70,14 +74,103 @@ impl PointBlock {
     }
 }
 
+/// A node of the closest-point tree: the children's boxes and references (`boxes`), and per lane a
+/// cylinder holding the child's triangles, SoA: its centre, unit axis, radius and half height. The
+/// cylinder is `{x : |axis . (x - centre)| <= half_height, |lateral part of x - centre| <= radius}`;
+/// empty lanes hold zeros (their boxes exclude them).
+///
+/// 512 bytes for `W = 8`.
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PointNode<const W: usize> {
+    pub boxes: WideNode<W>,
+    pub centre: [[f32; W]; 3],
+    pub axis: [[f32; W]; 3],
+    pub radius: [f32; W],
+    pub half_height: [f32; W],
+}
+
+impl<const W: usize> PointNode<W> {
+    fn empty() -> Self {
+        Self {
+            boxes: WideNode::empty(),
+            centre: [[0.0; W]; 3],
+            axis: [[0.0; W]; 3],
+            radius: [0.0; W],
+            half_height: [0.0; W],
+        }
+    }
+
+    fn set(&mut self, lane: usize, bounds: &Aabb, child: u32, count: u32, cylinder: &Cylinder) {
+        self.boxes.set(lane, bounds, child, count);
+        for axis in 0..3 {
+            self.centre[axis][lane] = cylinder.centre[axis];
+            self.axis[axis][lane] = cylinder.axis[axis];
+        }
+        self.radius[lane] = cylinder.radius;
+        self.half_height[lane] = cylinder.half_height;
+    }
+}
+
+/// A cylinder around a set of triangles, as [`PointNode`] stores it: the `f32` centre and axis, and
+/// the radius and half height that hold every corner measured with exactly those (rounded up).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Cylinder {
+    pub centre: Vec3,
+    pub axis: Vec3,
+    pub radius: f32,
+    pub half_height: f32,
+}
+
+impl Cylinder {
+    /// The cylinder around `blocks`' triangles, about their area-weighted mean normal (the axis of
+    /// the box's smallest extent where the normals cancel) through the centre of their box.
+    fn around<'a>(blocks: impl Iterator<Item = &'a PointBlock> + Clone, bounds: &Aabb) -> Self {
+        let triangles = || {
+            blocks.clone().flat_map(|block| {
+                (0..4)
+                    .filter(|&lane| !block.corners[0][0][lane].is_nan())
+                    .map(|lane| block.corners_of(lane).map(|v| v.as_dvec3()))
+            })
+        };
+        let normal: DVec3 = triangles().map(|[a, b, c]| (b - a).cross(c - a)).sum();
+        let axis = if normal.length() > 0.0 {
+            normal.normalize()
+        } else {
+            let extent = bounds.max - bounds.min;
+            let smallest = extent.min_position();
+            DVec3::AXES[smallest]
+        };
+        let (centre, axis) = (bounds.centroid(), axis.as_vec3());
+        let (c, n) = (centre.as_dvec3(), axis.as_dvec3());
+        let (mut radius, mut half_height) = (0.0f64, 0.0f64);
+        for v in triangles().flatten() {
+            let q = v - c;
+            let h = n.dot(q);
+            half_height = half_height.max(h.abs());
+            radius = radius.max((q - n * h).length());
+        }
+        // Rounded up, so that the stored cylinder still holds every corner.
+        let up = |x: f64| (x * (1.0 + 1e-6)) as f32;
+        Self {
+            centre,
+            axis,
+            radius: up(radius),
+            half_height: up(half_height),
+        }
+    }
+}
+
 /// The closest-point tree: `W`-wide nodes (root at 0; a lane with `count > 0` is a leaf of the blocks
 /// `child .. child + count`) over [`PointBlock`]s. Empty when the mesh has no triangle of nonzero area.
 #[derive(Clone, Debug)]
 pub(crate) struct PointTree<const W: usize> {
-    pub nodes: Vec<WideNode<W>>,
+    pub nodes: Vec<PointNode<W>>,
     pub blocks: Vec<PointBlock>,
     /// Wide levels from the root to the deepest leaf.
     pub depth: u32,
+    /// The largest magnitude of a corner's coordinate: it scales the rounding slack of the search.
+    pub magnitude: f32,
 }
 
 impl<const W: usize> PointTree<W> {
@@ -89,6 +182,7 @@ impl<const W: usize> PointTree<W> {
             nodes: Vec::new(),
             blocks: Vec::new(),
             depth: 0,
+            magnitude: 0.0,
         };
         if boxes.is_empty() {
             return Ok(tree);
@@ -103,6 +197,10 @@ impl<const W: usize> PointTree<W> {
             .iter()
             .map(|&b| blocks[b as usize])
             .collect();
+        tree.magnitude = boxes
+            .iter()
+            .map(|b| b.min.abs().max(b.max.abs()).max_element())
+            .fold(0.0, f32::max);
         tree.collapse(&over_blocks);
         Ok(tree)
     }
@@ -110,7 +208,7 @@ impl<const W: usize> PointTree<W> {
     /// Wide nodes from the binary tree over the blocks (slots = positions in `self.blocks`).
     fn collapse(&mut self, bvh: &Bvh) {
         let bin = bvh.nodes();
-        self.nodes.push(WideNode::empty());
+        self.nodes.push(PointNode::empty());
         // (binary node, wide node it opens into, that node's depth)
         let mut work = vec![(0u32, 0usize, 1u32)];
         while let Some((root, wide, depth)) = work.pop() {
@@ -139,12 +237,15 @@ impl<const W: usize> PointTree<W> {
             }
             for (lane, &c) in children.iter().enumerate() {
                 let node = &bin[c as usize];
+                let under = leaves_under(bin, c)
+                    .flat_map(|leaf| &self.blocks[leaf.first as usize..][..leaf.count as usize]);
+                let cylinder = Cylinder::around(under, &node.bounds());
                 if node.is_leaf() {
-                    self.nodes[wide].set(lane, &node.bounds(), node.first, node.count);
+                    self.nodes[wide].set(lane, &node.bounds(), node.first, node.count, &cylinder);
                 } else {
                     let index = self.nodes.len();
-                    self.nodes.push(WideNode::empty());
-                    self.nodes[wide].set(lane, &node.bounds(), index as u32, 0);
+                    self.nodes.push(PointNode::empty());
+                    self.nodes[wide].set(lane, &node.bounds(), index as u32, 0, &cylinder);
                     work.push((c, index, depth + 1));
                 }
             }
@@ -155,6 +256,18 @@ impl<const W: usize> PointTree<W> {
     pub fn bytes(&self) -> usize {
         std::mem::size_of_val(self.nodes.as_slice()) + std::mem::size_of_val(self.blocks.as_slice())
     }
+}
+
+/// The leaves of the binary subtree at `root`.
+fn leaves_under(nodes: &[Node], root: u32) -> impl Iterator<Item = &Node> + Clone {
+    let mut stack = vec![root];
+    std::iter::from_fn(move || loop {
+        let node = &nodes[stack.pop()? as usize];
+        if node.is_leaf() {
+            return Some(node);
+        }
+        stack.extend([node.first + 1, node.first]);
+    })
 }
 
 /// The blocks and their boxes: leaves taken in depth-first order, a leaf added to the open block when
@@ -242,7 +355,7 @@ mod tests {
                 vec![(0usize, Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)))]
             };
             while let Some((index, outer)) = work.pop() {
-                let node = &tree.nodes[index];
+                let node = &tree.nodes[index].boxes;
                 for lane in (0..8).filter(|&l| !node.is_empty_lane(l)) {
                     let b = node.lane_bounds(lane);
                     assert!(
