@@ -14,4 +14,4 @@ pub(crate) use nearest::search_limit;
 pub use overlap::OverlapVolume;
 pub(crate) use ray::{any_hit_with, closest_hit_with, Traverse};
 pub use ray::{ClosestHit, TraversalCounts};
-pub(crate) use stack::{Entry, InlineStack, TraversalStack};
+pub(crate) use stack::{Entry, TraversalStack};

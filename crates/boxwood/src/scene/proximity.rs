@@ -20,6 +20,10 @@ use crate::parallel;
 use crate::query::search_limit;
 use crate::wide::SimdPath;
 
+/// Points per run of [`MeshBvh::map_in_morton_order`]: enough to amortise the scheduling, and a
+/// thousand runs for a million points, so that two threads share the work evenly.
+const MORTON_RUN: usize = 1024;
+
 /// The point of a mesh closest to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClosestPoint {
@@ -69,11 +73,24 @@ impl MeshBvh {
     /// query faster: whole subtrees are skipped from the start.
     #[inline]
     pub fn closest_point_within(&self, point: Vec3, max_distance: f32) -> Option<ClosestPoint> {
+        self.closest_point_from(point, max_distance, &mut None)
+    }
+
+    /// [`MeshBvh::closest_point_within`], the search starting from the closest-point tree's block
+    /// `hint` (the answer's block for a point nearby, which it then holds): the same answer, found
+    /// with a small radius from the start.
+    fn closest_point_from(
+        &self,
+        point: Vec3,
+        max_distance: f32,
+        hint: &mut Option<usize>,
+    ) -> Option<ClosestPoint> {
         let limit = search_limit(point, max_distance)?;
         let (d2, prim, c) = match self.point_tree() {
             Some(tree) => {
                 let simd = self.simd().unwrap_or_else(SimdPath::detect);
-                let f = tree.closest_triangle(point, limit, simd)?;
+                let f = tree.closest_triangle(point, limit, simd, *hint)?;
+                *hint = Some(f.block);
                 (f.distance_squared, f.prim, f.point)
             }
             None => self.closest_on_canonical_tree(point, max_distance)?,
@@ -134,19 +151,29 @@ impl MeshBvh {
         points: &[Vec3],
         max_distance: f32,
     ) -> Vec<Option<ClosestPoint>> {
-        self.map_in_morton_order(points, |p| self.closest_point_within(p, max_distance))
+        // Each query starts from the block of the one before it in Morton order, usually next to
+        // its own answer.
+        self.map_in_morton_order(points, |run| {
+            let mut hint = None;
+            run.map(|p| self.closest_point_from(p, max_distance, &mut hint))
+                .collect()
+        })
     }
 
     /// `query` of every point, run in the Morton order of the points within the tree's box, returned in
-    /// input order.
+    /// input order: `query` gets runs of consecutive points in that order and answers each in turn.
     fn map_in_morton_order<R: Send + Copy>(
         &self,
         points: &[Vec3],
-        query: impl Fn(Vec3) -> R + Sync,
+        query: impl Fn(&mut dyn Iterator<Item = Vec3>) -> Vec<R> + Sync,
     ) -> Vec<R> {
         let root = match self.bvh().nodes().first() {
             Some(root) if points.len() <= u32::MAX as usize => root,
-            _ => return parallel::map(points, |&p| query(p)),
+            _ => {
+                let runs =
+                    parallel::map_chunks(points, MORTON_RUN, |run| query(&mut run.iter().copied()));
+                return runs.into_iter().flatten().collect();
+            }
         };
         // Code in the high half, index in the low half: sorting the words sorts by code, stably.
         let codes = morton30(points, &root.bounds());
@@ -156,7 +183,10 @@ impl MeshBvh {
             .map(|(i, &c)| (c as u64) << 32 | i as u64)
             .collect();
         order.sort_unstable();
-        let found = parallel::map(&order, |&w| query(points[w as u32 as usize]));
+        let runs = parallel::map_chunks(&order, MORTON_RUN, |run| {
+            query(&mut run.iter().map(|&w| points[w as u32 as usize]))
+        });
+        let found: Vec<R> = runs.into_iter().flatten().collect();
         let mut out = found.clone();
         for (&w, r) in order.iter().zip(found) {
             out[w as u32 as usize] = r;

@@ -17,13 +17,13 @@
 use glam::Vec3;
 
 use super::lanes::{Lanes, Scalar, Simd, Width};
-use super::point_tree::{PointBlock, PointNode, PointTree};
+use super::point_tree::{PointBlock, PointNode, PointTree, BLOCK_LANES as B};
 use super::simd::SimdPath;
+use super::stack::WideStack;
 use crate::geometry::{closest_point_on_triangle, TrianglePoint};
-use crate::query::{Entry, InlineStack};
+use std::mem::MaybeUninit;
 
-/// Entries held without allocating: an 8-wide tree of depth 36.
-const STACK_INLINE: usize = 256;
+use crate::query::Entry;
 
 /// The triangle nearest to a point: its squared distance, index in the mesh and closest point.
 #[derive(Clone, Copy, Debug)]
@@ -31,10 +31,37 @@ pub(crate) struct NearestTriangle {
     pub distance_squared: f32,
     pub prim: u32,
     pub point: TrianglePoint,
+    /// The triangle's block in the tree: a hint for the search from a point nearby.
+    pub block: usize,
 }
+
+/// Entries held without allocating: an 8-wide tree of depth 36.
+const STACK_INLINE: usize = 256;
 
 /// The cylinders' slack per unit of coordinate magnitude (see the module comment).
 const CYLINDER_SLACK: f32 = 1.0 / (1 << 17) as f32;
+
+// No closure holds a SIMD operation here: a closure does not inherit the entry point's
+// `#[target_feature]`s, and where it is not inlined its intrinsics become calls.
+
+#[inline(always)]
+unsafe fn load3<S: Simd<N>, const N: usize>(r: &[[f32; N]; 3]) -> [S::F; 3] {
+    [S::load(&r[0]), S::load(&r[1]), S::load(&r[2])]
+}
+
+/// `a - b * t`.
+#[inline(always)]
+unsafe fn sub_scaled3<S: Simd<N>, const N: usize>(
+    a: [S::F; 3],
+    b: [S::F; 3],
+    t: S::F,
+) -> [S::F; 3] {
+    [
+        S::sub(a[0], S::mul(b[0], t)),
+        S::sub(a[1], S::mul(b[1], t)),
+        S::sub(a[2], S::mul(b[2], t)),
+    ]
+}
 
 #[inline(always)]
 unsafe fn sub3<S: Simd<N>, const N: usize>(a: [S::F; 3], b: [S::F; 3]) -> [S::F; 3] {
@@ -51,19 +78,22 @@ unsafe fn dot3<S: Simd<N>, const N: usize>(a: [S::F; 3], b: [S::F; 3]) -> S::F {
 
 /// The squared distance from `s + v` to the segment from `s` to `s + e`.
 #[inline(always)]
-unsafe fn segment_distance<S: Simd<4>>(v: [S::F; 3], e: [S::F; 3]) -> S::F {
+unsafe fn segment_distance<S: Simd<B>>(v: [S::F; 3], e: [S::F; 3]) -> S::F {
     // `min` and `max` keep their second operand on NaN, so a zero-length edge clamps to a corner.
     let t = S::max(
-        S::min(S::div(dot3::<S, 4>(v, e), dot3::<S, 4>(e, e)), S::splat(1.0)),
+        S::min(
+            S::div(dot3::<S, B>(v, e), dot3::<S, B>(e, e)),
+            S::splat(1.0),
+        ),
         S::splat(0.0),
     );
-    let r = [0, 1, 2].map(|k| S::sub(v[k], S::mul(e[k], t)));
-    dot3::<S, 4>(r, r)
+    let r = sub_scaled3::<S, B>(v, e, t);
+    dot3::<S, B>(r, r)
 }
 
 /// The squared lower bound of the distance from `p` to each child of `node`: the larger of the
-/// distances to its box and to its cylinder (grown by `slack`), and the box distance alone (infinite
-/// for an empty lane).
+/// distances to its box and to its cylinder (both grown by `slack`), and the box distance alone
+/// (infinite for an empty lane).
 #[inline(always)]
 unsafe fn child_bounds<S: Simd<W>, const W: usize>(
     node: &PointNode<W>,
@@ -75,13 +105,15 @@ unsafe fn child_bounds<S: Simd<W>, const W: usize>(
     for (axis, &p) in p.iter().enumerate() {
         let below = S::sub(S::load(&node.boxes.bounds[axis]), p);
         let above = S::sub(p, S::load(&node.boxes.bounds[axis + 3]));
-        let gap = S::max(S::max(below, above), zero);
+        let gap = S::max(S::sub(S::max(below, above), slack), zero);
         boxed = S::add(boxed, S::mul(gap, gap));
     }
-    let row = |r: &[[f32; W]; 3]| [0, 1, 2].map(|k| S::load(&r[k]));
-    let (q, axis) = (sub3::<S, W>(*p, row(&node.centre)), row(&node.axis));
+    let (q, axis) = (
+        sub3::<S, W>(*p, load3::<S, W>(&node.centre)),
+        load3::<S, W>(&node.axis),
+    );
     let height = dot3::<S, W>(q, axis);
-    let lateral = [0, 1, 2].map(|k| S::sub(q[k], S::mul(height, axis[k])));
+    let lateral = sub_scaled3::<S, W>(q, axis, height);
     let distance = S::sqrt(dot3::<S, W>(lateral, lateral));
     let height = S::max(height, S::sub(zero, height));
     let over = S::max(
@@ -94,59 +126,92 @@ unsafe fn child_bounds<S: Simd<W>, const W: usize>(
     (S::max(cylinder, boxed), boxed)
 }
 
-/// The squared distances from `p` to the four triangles of `block` (NaN in unused lanes), and the
-/// lanes within the squared radius `limit`.
+/// The nearest triangle of `block` to `p` within the squared radius `limit`: its squared distance and
+/// lane (the first of equals).
 #[inline(always)]
-unsafe fn block_distances<S: Simd<4>>(
+unsafe fn block_nearest<S: Simd<B>>(
     block: &PointBlock,
     p: &[S::F; 3],
     limit: f32,
-) -> (u32, [f32; 4]) {
-    let row = |r: &[[f32; 4]; 3]| [0, 1, 2].map(|k| S::load(&r[k]));
+) -> Option<(f32, usize)> {
     let (a, b, c) = (
-        row(&block.corners[0]),
-        row(&block.corners[1]),
-        row(&block.corners[2]),
+        load3::<S, B>(&block.corners[0]),
+        load3::<S, B>(&block.corners[1]),
+        load3::<S, B>(&block.corners[2]),
     );
-    let (ap, bp) = (sub3::<S, 4>(*p, a), sub3::<S, 4>(*p, b));
+    let (ap, bp) = (sub3::<S, B>(*p, a), sub3::<S, B>(*p, b));
     let edges = S::min(
-        segment_distance::<S>(ap, sub3::<S, 4>(b, a)),
+        segment_distance::<S>(ap, sub3::<S, B>(b, a)),
         S::min(
-            segment_distance::<S>(ap, sub3::<S, 4>(c, a)),
-            segment_distance::<S>(bp, sub3::<S, 4>(c, b)),
+            segment_distance::<S>(ap, sub3::<S, B>(c, a)),
+            segment_distance::<S>(bp, sub3::<S, B>(c, b)),
         ),
     );
     // Inside: the projection's barycentrics are all non-negative.
     let (u, v) = (
-        dot3::<S, 4>(row(&block.u_row), ap),
-        dot3::<S, 4>(row(&block.v_row), ap),
+        dot3::<S, B>(load3::<S, B>(&block.u_row), ap),
+        dot3::<S, B>(load3::<S, B>(&block.v_row), ap),
     );
     let (zero, one) = (S::splat(0.0), S::splat(1.0));
     let inside = S::le(zero, u) & S::le(zero, v) & S::le(S::add(u, v), one);
-    let height = dot3::<S, 4>(row(&block.normal), ap);
-    let plane = S::mul(height, height);
-    let bound = S::splat(limit);
-    let within = (inside & S::le(plane, bound)) | (!inside & S::le(edges, bound));
-    let (edges, plane) = (S::store(edges), S::store(plane));
-    let distance = std::array::from_fn(|i| {
-        if inside & (1 << i) != 0 {
+    let height = dot3::<S, B>(load3::<S, B>(&block.normal), ap);
+    // `min` keeps its second operand on NaN: unused lanes become infinitely far.
+    let infinity = S::splat(f32::INFINITY);
+    let (edges, plane) = (
+        S::store(S::min(edges, infinity)),
+        S::store(S::min(S::mul(height, height), infinity)),
+    );
+    let lanes: [(f32, usize); B] = std::array::from_fn(|i| {
+        let d = if inside & (1 << i) != 0 {
             plane[i]
         } else {
             edges[i]
-        }
+        };
+        (d, i)
     });
-    (within & 0b1111, distance)
+    // Pairwise, the left one kept on a tie: the first lane of the least distance.
+    let mut level = lanes;
+    let mut width = B;
+    while width > 1 {
+        width /= 2;
+        for i in 0..width {
+            let (x, y) = (level[2 * i], level[2 * i + 1]);
+            level[i] = if y.0 < x.0 { y } else { x };
+        }
+    }
+    Some(level[0]).filter(|&(d, _)| d <= limit)
 }
 
-/// The nearest triangle within the squared radius `limit`, the tree walked nearest child first.
+/// Measures the triangles of `blocks[index]`: the nearest within the squared radius `limit` becomes
+/// `best` and the new radius when nearer than `best`, or as near and first in the tree (so that the
+/// answer does not depend on the order of the visit).
+#[inline(always)]
+unsafe fn visit_block<S: Simd<B>>(
+    blocks: &[PointBlock],
+    index: usize,
+    p: &[S::F; 3],
+    limit: &mut f32,
+    best: &mut Option<(usize, usize)>,
+) {
+    if let Some((d, lane)) = block_nearest::<S>(&blocks[index], p, *limit) {
+        if d < *limit || best.is_none_or(|best| (index, lane) < best) {
+            *limit = d;
+            *best = Some((index, lane));
+        }
+    }
+}
+
+/// The nearest triangle within the squared radius `limit`, the tree walked nearest child first, from
+/// the radius of the block `hint` (when it is one of the tree's) where there is one.
 ///
 /// # Safety
 /// The CPU must support `NS` and `TS`.
 #[inline(always)]
-unsafe fn closest<NS: Simd<W>, TS: Simd<4>, const W: usize>(
+unsafe fn closest<NS: Simd<W>, TS: Simd<B>, const W: usize>(
     tree: &PointTree<W>,
     point: Vec3,
     mut limit: f32,
+    hint: Option<usize>,
 ) -> Option<NearestTriangle> {
     let (nodes, blocks) = (&tree.nodes[..], &tree.blocks[..]);
     if nodes.is_empty() {
@@ -156,11 +221,22 @@ unsafe fn closest<NS: Simd<W>, TS: Simd<4>, const W: usize>(
     let tri_p = point.to_array().map(|x| TS::splat(x));
     let slack = NS::splat(CYLINDER_SLACK * point.abs().max_element().max(tree.magnitude));
     let infinity = NS::splat(f32::INFINITY);
-    // The block and lane of the nearest triangle so far.
+    // The block and lane of the nearest triangle so far. Ties go to the first block and lane, so
+    // that the answer does not depend on the order of the visit (nor on the hint).
     let mut best: Option<(usize, usize)> = None;
-    // Each level leaves at most W - 1 siblings behind.
-    let mut stack =
-        InlineStack::<STACK_INLINE>::with_capacity((tree.depth as usize + 1) * (W - 1) + 2);
+    if let Some(index) = hint.filter(|&b| b < blocks.len()) {
+        visit_block::<TS>(blocks, index, &tri_p, &mut limit, &mut best);
+    }
+    // Each level leaves at most W - 1 siblings behind, and `push_if` writes one more.
+    let needed = (tree.depth as usize + 1) * (W - 1) + 2;
+    let mut inline = [const { MaybeUninit::<Entry>::uninit() }; STACK_INLINE];
+    let mut heap = Vec::new();
+    let mut stack = WideStack::over(if needed <= STACK_INLINE {
+        &mut inline
+    } else {
+        heap.resize(needed, MaybeUninit::uninit());
+        &mut heap
+    });
     let mut current = Entry {
         node: 0,
         count: 0,
@@ -171,50 +247,37 @@ unsafe fn closest<NS: Simd<W>, TS: Simd<4>, const W: usize>(
             let node = &nodes[current.node as usize];
             let (d, boxed) = child_bounds::<NS, W>(node, &node_p, slack);
             // Empty lanes (inverted boxes) are infinitely far even when the radius is infinite.
-            let mut mask = NS::le(d, NS::splat(limit)) & NS::lt(boxed, infinity);
-            let d = NS::store(d);
-            let node = &node.boxes;
+            let mask = NS::le(d, NS::splat(limit)) & NS::lt(boxed, infinity);
             if mask != 0 {
-                // The nearest child next; the others wait unsorted (the radius found below the
-                // nearest usually drops most of them when popped).
+                // The nearest child next (the first of equals); the others wait unsorted (the
+                // radius found below the nearest usually drops most of them when popped). No
+                // branch depends on the lanes' order, a coin toss to a predictor: a lane outside
+                // `mask` is farther than every lane in it (or infinitely far), so the least bound
+                // of all lanes is the nearest child's.
+                let dv = d;
+                let d = NS::store(d);
+                let least = d
+                    .iter()
+                    .fold(f32::INFINITY, |m, &x| if x < m { x } else { m });
+                let nearest = (NS::eq(dv, NS::splat(least)) & mask).trailing_zeros() as usize;
+                let node = &node.boxes;
                 let entry = |lane: usize| Entry {
                     node: node.child[lane],
                     count: node.count[lane],
                     t_near: d[lane],
                 };
-                let mut nearest = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                while mask != 0 {
-                    let lane = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    let (near, far) = if d[lane] < d[nearest] {
-                        (lane, nearest)
-                    } else {
-                        (nearest, lane)
-                    };
-                    stack.push_if(entry(far), true);
-                    nearest = near;
+                for lane in 0..W {
+                    let keep = (mask >> lane) & 1 != 0 && lane != nearest;
+                    // SAFETY: at most W - 1 kept per level (see `needed`).
+                    unsafe { stack.push_if(entry(lane), keep) };
                 }
                 current = entry(nearest);
                 continue;
             }
         } else {
             let first = current.node as usize;
-            for (b, block) in blocks[first..first + current.count as usize]
-                .iter()
-                .enumerate()
-            {
-                let (mut within, distance) = block_distances::<TS>(block, &tri_p, limit);
-                while within != 0 {
-                    let lane = within.trailing_zeros() as usize;
-                    within &= within - 1;
-                    let d = distance[lane];
-                    // Strictly closer (or within the radius for the first): ties keep the first.
-                    if d < limit || (best.is_none() && d <= limit) {
-                        limit = d;
-                        best = Some((first + b, lane));
-                    }
-                }
+            for index in first..first + current.count as usize {
+                visit_block::<TS>(blocks, index, &tri_p, &mut limit, &mut best);
             }
         }
         // The next entry that can still hold something nearer.
@@ -227,6 +290,7 @@ unsafe fn closest<NS: Simd<W>, TS: Simd<4>, const W: usize>(
                         distance_squared: (point - c.point).length_squared(),
                         prim: blocks[b].prims[lane],
                         point: c,
+                        block: b,
                     }
                 })
             }
@@ -242,27 +306,31 @@ where
     /// The triangle nearest to `point` within the squared radius `limit` (inclusive), on the SIMD
     /// path `simd` (one this CPU has); `None` when there is none. `point` must be finite and `limit`
     /// not NaN.
+    ///
+    /// `hint` is a block to measure first, [`NearestTriangle::block`] of a point nearby: the search
+    /// then starts with about the final radius. The answer is the same with any hint or none.
     pub fn closest_triangle(
         &self,
         point: Vec3,
         limit: f32,
         simd: SimdPath,
+        hint: Option<usize>,
     ) -> Option<NearestTriangle> {
         // SAFETY: `simd` is available (the caller's contract, as `SimdPath::checked` gives).
         unsafe {
             match simd {
-                SimdPath::Scalar => closest::<Scalar, Scalar, W>(self, point, limit),
+                SimdPath::Scalar => closest::<Scalar, Scalar, W>(self, point, limit, hint),
                 SimdPath::Sse => {
-                    closest::<<Width<W> as Lanes<W>>::Sse, <Width<4> as Lanes<4>>::Sse, W>(
-                        self, point, limit,
+                    closest::<<Width<W> as Lanes<W>>::Sse, <Width<B> as Lanes<B>>::Sse, W>(
+                        self, point, limit, hint,
                     )
                 }
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => x86::closest_avx2(self, point, limit),
+                SimdPath::Avx2 => x86::closest_avx2(self, point, limit, hint),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => x86::closest_avx512(self, point, limit),
+                SimdPath::Avx512 => x86::closest_avx512(self, point, limit, hint),
                 #[cfg(not(target_arch = "x86_64"))]
-                _ => closest::<Scalar, Scalar, W>(self, point, limit),
+                _ => closest::<Scalar, Scalar, W>(self, point, limit, hint),
             }
         }
     }
@@ -280,12 +348,13 @@ mod x86 {
                 tree: &PointTree<W>,
                 point: Vec3,
                 limit: f32,
+                hint: Option<usize>,
             ) -> Option<NearestTriangle>
             where
                 Width<W>: Lanes<W>,
             {
-                closest::<<Width<W> as Lanes<W>>::$lanes, <Width<4> as Lanes<4>>::$lanes, W>(
-                    tree, point, limit,
+                closest::<<Width<W> as Lanes<W>>::$lanes, <Width<B> as Lanes<B>>::$lanes, W>(
+                    tree, point, limit, hint,
                 )
             }
         };

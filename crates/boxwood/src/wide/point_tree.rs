@@ -15,32 +15,35 @@ use glam::{DVec3, Vec3};
 use super::node::WideNode;
 use crate::{Aabb, BuildConfig, Bvh, Error, Node};
 
-/// Four triangles SoA (`[row][axis][lane]`): the corners `a, b, c`, the unit normal, and the rows
+/// Triangles per block: one 8-wide register per row on AVX2, for the cost of one 4-wide test.
+pub(crate) const BLOCK_LANES: usize = 8;
+
+/// Up to [`BLOCK_LANES`] triangles SoA (`[row][axis][lane]`): the corners `a, b, c`, the unit normal, and the rows
 /// `u_row, v_row` that give the barycentrics of a point's projection, `u = u_row . (p - a)` (the
 /// weight of `b`) and `v = v_row . (p - a)` (of `c`). Unused lanes hold NaN, which no filter passes.
 ///
-/// 320 bytes (80 per triangle when full).
+/// 640 bytes (80 per triangle when full).
 #[repr(C, align(64))]
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PointBlock {
-    pub corners: [[[f32; 4]; 3]; 3],
-    pub normal: [[f32; 4]; 3],
-    pub u_row: [[f32; 4]; 3],
-    pub v_row: [[f32; 4]; 3],
+    pub corners: [[[f32; BLOCK_LANES]; 3]; 3],
+    pub normal: [[f32; BLOCK_LANES]; 3],
+    pub u_row: [[f32; BLOCK_LANES]; 3],
+    pub v_row: [[f32; BLOCK_LANES]; 3],
     /// The triangle of each lane in the mesh; unused lanes repeat lane 0's (never reported).
-    pub prims: [u32; 4],
+    pub prims: [u32; BLOCK_LANES],
 }
 
 impl PointBlock {
     /// Packs one to four triangles `(mesh index, corners)` of nonzero area.
     fn pack(tris: &[(u32, [Vec3; 3])]) -> Self {
-        debug_assert!((1..=4).contains(&tris.len()));
+        debug_assert!((1..=BLOCK_LANES).contains(&tris.len()));
         let mut block = Self {
-            corners: [[[f32::NAN; 4]; 3]; 3],
-            normal: [[f32::NAN; 4]; 3],
-            u_row: [[f32::NAN; 4]; 3],
-            v_row: [[f32::NAN; 4]; 3],
-            prims: [tris[0].0; 4],
+            corners: [[[f32::NAN; BLOCK_LANES]; 3]; 3],
+            normal: [[f32::NAN; BLOCK_LANES]; 3],
+            u_row: [[f32::NAN; BLOCK_LANES]; 3],
+            v_row: [[f32::NAN; BLOCK_LANES]; 3],
+            prims: [tris[0].0; BLOCK_LANES],
         };
         for (lane, &(prim, tri)) in tris.iter().enumerate() {
             block.prims[lane] = prim;
@@ -128,7 +131,7 @@ impl Cylinder {
     fn around<'a>(blocks: impl Iterator<Item = &'a PointBlock> + Clone, bounds: &Aabb) -> Self {
         let triangles = || {
             blocks.clone().flat_map(|block| {
-                (0..4)
+                (0..BLOCK_LANES)
                     .filter(|&lane| !block.corners[0][0][lane].is_nan())
                     .map(|lane| block.corners_of(lane).map(|v| v.as_dvec3()))
             })
@@ -270,43 +273,73 @@ fn leaves_under(nodes: &[Node], root: u32) -> impl Iterator<Item = &Node> + Clon
     })
 }
 
-/// The blocks and their boxes: leaves taken in depth-first order, a leaf added to the open block when
-/// it fits, else starting a new one (a leaf of more than four fills blocks of its own).
+/// The blocks and their boxes. A block takes whole subtrees of the canonical tree of at most
+/// [`BLOCK_LANES`] slots (a larger leaf fills blocks of its own), in depth-first order; the next
+/// subtree joins the open block when it fits and lies near it (their joint box at most twice as long as
+/// the longer of theirs), so that no block spans distant parts of the mesh, whose box and cylinder would
+/// reach far off the surface.
 fn pack_leaves(bvh: &Bvh, triangle: impl Fn(u32) -> [Vec3; 3]) -> (Vec<PointBlock>, Vec<Aabb>) {
     let (nodes, ids) = (bvh.nodes(), bvh.prim_indices());
+    let sizes = subtree_sizes(nodes);
     let mut blocks = Vec::new();
     let mut boxes = Vec::new();
-    let mut open: Vec<(u32, [Vec3; 3])> = Vec::with_capacity(4);
-    let mut flush = |open: &mut Vec<(u32, [Vec3; 3])>| {
-        if !open.is_empty() {
-            blocks.push(PointBlock::pack(open));
-            boxes.push(PointBlock::bounds(open));
-            open.clear();
-        }
-    };
+    let mut open: Vec<(u32, [Vec3; 3])> = Vec::with_capacity(BLOCK_LANES);
     let mut stack = if nodes.is_empty() { vec![] } else { vec![0u32] };
     while let Some(n) = stack.pop() {
         let node = &nodes[n as usize];
-        if !node.is_leaf() {
+        if !node.is_leaf() && sizes[n as usize] > BLOCK_LANES as u32 {
             stack.extend([node.first + 1, node.first]);
             continue;
         }
-        let leaf: Vec<(u32, [Vec3; 3])> = (node.first..node.first + node.count)
+        let group: Vec<(u32, [Vec3; 3])> = leaves_under(nodes, n)
+            .flat_map(|leaf| leaf.first..leaf.first + leaf.count)
             .map(|slot| (ids[slot as usize], triangle(slot)))
             .filter(|(_, t)| t.iter().all(|v| v.is_finite()))
             .collect();
-        if open.len() + leaf.len() > 4 {
-            flush(&mut open);
-        }
-        for t in leaf {
-            open.push(t);
-            if open.len() == 4 {
-                flush(&mut open);
+        for part in group.chunks(BLOCK_LANES) {
+            let longest =
+                |tris: &[(u32, [Vec3; 3])]| PointBlock::bounds(tris).extent().max_element();
+            let joint = PointBlock::bounds(&[&open[..], part].concat())
+                .extent()
+                .max_element();
+            let near = joint <= 2.0 * longest(&open).max(longest(part));
+            if !open.is_empty() && (open.len() + part.len() > BLOCK_LANES || !near) {
+                blocks.push(PointBlock::pack(&open));
+                boxes.push(PointBlock::bounds(&open));
+                open.clear();
             }
+            open.extend_from_slice(part);
         }
     }
-    flush(&mut open);
+    if !open.is_empty() {
+        blocks.push(PointBlock::pack(&open));
+        boxes.push(PointBlock::bounds(&open));
+    }
     (blocks, boxes)
+}
+
+/// The number of slots under each node of a binary tree.
+fn subtree_sizes(nodes: &[Node]) -> Vec<u32> {
+    let mut order = Vec::with_capacity(nodes.len());
+    let mut stack = if nodes.is_empty() { vec![] } else { vec![0u32] };
+    while let Some(n) = stack.pop() {
+        order.push(n);
+        let node = &nodes[n as usize];
+        if !node.is_leaf() {
+            stack.extend([node.first, node.first + 1]);
+        }
+    }
+    // Children come after their parent in `order`: sizes fill in from the back.
+    let mut sizes = vec![0u32; nodes.len()];
+    for &n in order.iter().rev() {
+        let node = &nodes[n as usize];
+        sizes[n as usize] = if node.is_leaf() {
+            node.count
+        } else {
+            sizes[node.first as usize] + sizes[node.first as usize + 1]
+        };
+    }
+    sizes
 }
 
 #[cfg(test)]
@@ -368,7 +401,7 @@ mod tests {
                     }
                     let first = node.child[lane] as usize;
                     for block in &tree.blocks[first..first + node.count[lane] as usize] {
-                        for lane in (0..4).filter(|&l| !block.corners[0][0][l].is_nan()) {
+                        for lane in (0..BLOCK_LANES).filter(|&l| !block.corners[0][0][l].is_nan()) {
                             let prim = block.prims[lane] as usize;
                             assert_eq!(block.corners_of(lane), tris[prim]);
                             assert!(block.corners_of(lane).iter().all(|&v| b.contains_point(v)));
@@ -394,14 +427,14 @@ mod tests {
         let good = tris.iter().filter(|t| !is_degenerate(**t)).count();
         // Whole leaves go together, so a few lanes stay empty; most blocks are full.
         assert!(
-            tree.blocks.len() * 4 < good * 3 / 2,
+            tree.blocks.len() * BLOCK_LANES < good * 3 / 2,
             "{} blocks",
             tree.blocks.len()
         );
         let block = &tree.blocks[0];
         let [a, b, c] = block.corners_of(0);
         let p = a + (b - a) * 0.25 + (c - a) * 0.5 + (b - a).cross(c - a);
-        let row = |r: &[[f32; 4]; 3]| Vec3::new(r[0][0], r[1][0], r[2][0]);
+        let row = |r: &[[f32; BLOCK_LANES]; 3]| Vec3::new(r[0][0], r[1][0], r[2][0]);
         assert!((row(&block.u_row).dot(p - a) - 0.25).abs() < 1e-4);
         assert!((row(&block.v_row).dot(p - a) - 0.5).abs() < 1e-4);
     }

@@ -34,6 +34,18 @@ impl WideStack<'_> {
         self.len += 1;
     }
 
+    /// Pushes `e` when `keep` holds, without a branch: the entry is written either way.
+    ///
+    /// # Safety
+    /// The stack must hold fewer entries than the `needed` it was made with.
+    #[inline(always)]
+    pub unsafe fn push_if(&mut self, e: Entry, keep: bool) {
+        #[cfg(debug_assertions)]
+        assert!(self.len < self.capacity, "wide traversal stack overflow");
+        self.base.add(self.len).write(e);
+        self.len += keep as usize;
+    }
+
     #[inline(always)]
     pub fn pop(&mut self) -> Option<Entry> {
         if self.len == 0 {
@@ -81,13 +93,22 @@ pub(super) fn with_stack<R>(needed: usize, f: impl FnOnce(&mut WideStack<'_>) ->
         heap.resize(needed, MaybeUninit::uninit());
         &mut heap
     };
-    f(&mut WideStack {
-        base: buffer.as_mut_ptr().cast(),
-        len: 0,
-        #[cfg(debug_assertions)]
-        capacity: buffer.len(),
-        _buffer: PhantomData,
-    })
+    f(&mut WideStack::over(buffer))
+}
+
+impl<'a> WideStack<'a> {
+    /// An empty stack over `buffer`, for a caller that cannot pass its work as a closure (a closure
+    /// does not inherit the caller's `#[target_feature]`s, so its SIMD intrinsics would not inline).
+    #[inline(always)]
+    pub fn over(buffer: &'a mut [MaybeUninit<Entry>]) -> Self {
+        WideStack {
+            base: buffer.as_mut_ptr().cast(),
+            len: 0,
+            #[cfg(debug_assertions)]
+            capacity: buffer.len(),
+            _buffer: PhantomData,
+        }
+    }
 }
 
 #[cfg(test)]
