@@ -363,3 +363,85 @@ mod x86 {
     entry_point!(closest_avx2, "avx2,fma", Avx2);
     entry_point!(closest_avx512, "avx2,fma,avx512f,avx512vl", Avx512);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::point_tree::tests::{soup, tree_of};
+    use super::*;
+    use crate::geometry::is_degenerate;
+    use crate::test_rng::TestRng;
+
+    /// A flat grid of unit squares, two triangles each: points above its corners and edges are
+    /// equally near several triangles.
+    fn grid(n: usize) -> Vec<[Vec3; 3]> {
+        let at = |i: usize, j: usize| Vec3::new(i as f32, j as f32, 0.0);
+        (0..n * n)
+            .flat_map(|k| {
+                let (i, j) = (k % n, k / n);
+                [
+                    [at(i, j), at(i + 1, j), at(i + 1, j + 1)],
+                    [at(i, j), at(i + 1, j + 1), at(i, j + 1)],
+                ]
+            })
+            .collect()
+    }
+
+    fn same(a: Option<NearestTriangle>, b: Option<NearestTriangle>) -> bool {
+        let key = |f: Option<NearestTriangle>| {
+            f.map(|f| (f.distance_squared.to_bits(), f.prim, f.point, f.block))
+        };
+        key(a) == key(b)
+    }
+
+    #[test]
+    fn the_nearest_is_brute_force_s_and_the_same_for_every_hint_and_simd_path() {
+        let mut r = TestRng(7);
+        let grid_points = (0..200).map(|k| {
+            // Above corners, edge midpoints and face points of the grid.
+            let (i, j) = ((k % 7) as f32, (k / 7 % 7) as f32);
+            Vec3::new(i + [0.0, 0.5, 0.25][k % 3], j + [0.0, 0.0, 0.5][k % 3], 0.3)
+        });
+        for (m, tris) in [soup(700), grid(8)].iter().enumerate() {
+            let tree = tree_of(tris);
+            let points: Vec<Vec3> = if m == 0 {
+                (0..200).map(|_| r.vec3() * 12.0 - 1.0).collect()
+            } else {
+                grid_points.clone().collect()
+            };
+            for &p in &points {
+                let brute = tris
+                    .iter()
+                    .filter(|t| !is_degenerate(**t))
+                    .map(|t| (p - closest_point_on_triangle(p, t).point).length_squared())
+                    .fold(f32::INFINITY, f32::min);
+                let reference = tree.closest_triangle(p, f32::INFINITY, SimdPath::Scalar, None);
+                let found = reference.expect("a triangle");
+                assert!(
+                    (found.distance_squared - brute).abs() <= 1e-5 * brute.max(1e-3),
+                    "mesh {m} at {p}: {} against {brute}",
+                    found.distance_squared
+                );
+                for simd in SimdPath::available() {
+                    let hints = (0..tree.blocks.len() + 1).map(Some).chain([None]);
+                    for hint in hints {
+                        let got = tree.closest_triangle(p, f32::INFINITY, simd, hint);
+                        assert!(
+                            same(got, reference),
+                            "mesh {m} at {p}, {simd}, hint {hint:?}"
+                        );
+                    }
+                    // Within a radius: the same triangle, or none beyond it.
+                    let limit = brute * 0.5;
+                    assert!(tree.closest_triangle(p, limit, simd, Some(0)).is_none());
+                    // (The filter's distance may differ from the final one in the last bits.)
+                    let limit = found.distance_squared * (1.0 + 1e-5);
+                    let got = tree.closest_triangle(p, limit, simd, Some(0));
+                    assert!(
+                        same(got, reference),
+                        "mesh {m} at {p}, {simd}, near the limit"
+                    );
+                }
+            }
+        }
+    }
+}

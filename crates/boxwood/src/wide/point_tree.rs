@@ -343,13 +343,34 @@ fn subtree_sizes(nodes: &[Node]) -> Vec<u32> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::geometry::is_degenerate;
     use crate::test_rng::TestRng;
 
+    impl<const W: usize> PointNode<W> {
+        pub fn cylinder(&self, lane: usize) -> Cylinder {
+            let row = |r: &[[f32; W]; 3]| Vec3::new(r[0][lane], r[1][lane], r[2][lane]);
+            Cylinder {
+                centre: row(&self.centre),
+                axis: row(&self.axis),
+                radius: self.radius[lane],
+                half_height: self.half_height[lane],
+            }
+        }
+    }
+
+    impl Cylinder {
+        /// Whether `v` lies inside, measured exactly (in `f64`) with the stored values.
+        fn holds(&self, v: Vec3) -> bool {
+            let (q, n) = (v.as_dvec3() - self.centre.as_dvec3(), self.axis.as_dvec3());
+            let h = n.dot(q);
+            h.abs() <= self.half_height as f64 && (q - n * h).length() <= self.radius as f64
+        }
+    }
+
     /// Random triangles, every fifth one degenerate (a repeated corner).
-    fn soup(n: usize) -> Vec<[Vec3; 3]> {
+    pub fn soup(n: usize) -> Vec<[Vec3; 3]> {
         let mut r = TestRng(31);
         (0..n)
             .map(|i| {
@@ -360,7 +381,7 @@ mod tests {
             .collect()
     }
 
-    fn tree_of(tris: &[[Vec3; 3]]) -> PointTree<8> {
+    pub fn tree_of(tris: &[[Vec3; 3]]) -> PointTree<8> {
         let boxes: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points(*t)).collect();
         let bvh = Bvh::build(&boxes, &BuildConfig::default()).unwrap();
         let ids = bvh.prim_indices().to_vec();
@@ -381,30 +402,38 @@ mod tests {
             let tris = soup(n);
             let tree = tree_of(&tris);
             let mut seen = vec![0; n];
-            // (node, the box it lies in)
+            // (node, the box it lies in, the cylinders of its ancestors' lanes)
             let mut work = if tree.nodes.is_empty() {
                 vec![]
             } else {
-                vec![(0usize, Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)))]
+                let everywhere = Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30));
+                vec![(0usize, everywhere, Vec::new())]
             };
-            while let Some((index, outer)) = work.pop() {
-                let node = &tree.nodes[index].boxes;
-                for lane in (0..8).filter(|&l| !node.is_empty_lane(l)) {
-                    let b = node.lane_bounds(lane);
+            while let Some((index, outer, cylinders)) = work.pop() {
+                let node = &tree.nodes[index];
+                for lane in (0..8).filter(|&l| !node.boxes.is_empty_lane(l)) {
+                    let b = node.boxes.lane_bounds(lane);
                     assert!(
                         outer.contains_aabb(&b),
                         "n = {n}: a child box outside its parent"
                     );
-                    if node.count[lane] == 0 {
-                        work.push((node.child[lane] as usize, b));
+                    let mut cylinders = cylinders.clone();
+                    cylinders.push(node.cylinder(lane));
+                    let (child, count) = (node.boxes.child[lane], node.boxes.count[lane]);
+                    if count == 0 {
+                        work.push((child as usize, b, cylinders));
                         continue;
                     }
-                    let first = node.child[lane] as usize;
-                    for block in &tree.blocks[first..first + node.count[lane] as usize] {
+                    for block in &tree.blocks[child as usize..][..count as usize] {
                         for lane in (0..BLOCK_LANES).filter(|&l| !block.corners[0][0][l].is_nan()) {
                             let prim = block.prims[lane] as usize;
                             assert_eq!(block.corners_of(lane), tris[prim]);
-                            assert!(block.corners_of(lane).iter().all(|&v| b.contains_point(v)));
+                            for v in block.corners_of(lane) {
+                                assert!(b.contains_point(v));
+                                for c in &cylinders {
+                                    assert!(c.holds(v), "n = {n}: {v} outside {c:?}");
+                                }
+                            }
                             seen[prim] += 1;
                         }
                     }
