@@ -5,9 +5,9 @@
 //! queries see only triangles of nonzero area.
 //!
 //! The closest-point queries walk a tree of their own, built on the first such query and dropped by
-//! [`MeshBvh::refit`]: the triangles four to a block with their barycentric rows precomputed, under
-//! 8-wide nodes, searched with SIMD box distances and a branch-free SIMD triangle distance (see
-//! `wide/point.rs`). The other queries walk the canonical tree.
+//! [`MeshBvh::refit`]: the triangles eight to a block with their barycentric rows precomputed, under
+//! 8-wide nodes with a box and a bounding cylinder per child, searched with SIMD bounds and a
+//! branch-free SIMD triangle distance (see `wide/point.rs`). The other queries walk the canonical tree.
 
 use glam::{Affine3A, Vec3};
 
@@ -121,7 +121,7 @@ impl MeshBvh {
         Some((d2, prim, c))
     }
 
-    /// Bytes of the closest-point queries' own tree (nodes and triangle blocks: 115 per triangle on
+    /// Bytes of the closest-point queries' own tree (nodes and triangle blocks: 134 per triangle on
     /// dragon), or 0 before the first closest-point query has built it.
     ///
     /// ```

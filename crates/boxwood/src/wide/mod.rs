@@ -7,8 +7,9 @@
 //! - `lanes.rs`, `lanes_x86.rs`: the vector operations, scalar (the reference) and on x86 registers;
 //! - `simd.rs`: which path runs ([`SimdPath`], the [`SIMD_ENV`] override);
 //! - `traverse.rs`: closest and any hit, written once over the lane types; `stack.rs`: its stack;
-//! - `point_tree.rs`, `point.rs`: the closest-point tree (triangles four to a block with precomputed
-//!   normals and barycentric rows) and its query (box distances and a triangle filter in SIMD);
+//! - `point_tree.rs`, `point.rs`: the closest-point tree (triangles eight to a block with precomputed
+//!   normals and barycentric rows, a box and a bounding cylinder per child) and its query (box and
+//!   cylinder distances and a triangle filter in SIMD);
 //! - `ray_packet.rs`, `packet_traverse.rs`: packets of up to [`PACKET_SIZE`] coherent rays (their
 //!   interval bounds, the coherence rule) and their traversal, whose hits are the single rays' hits;
 //! - `tree.rs`: [`WideBvh`], [`Bvh4`], [`Bvh8`]; `tree_packets.rs`: their many-ray queries, packets where

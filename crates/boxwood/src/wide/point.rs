@@ -1,12 +1,14 @@
 //! The closest triangle to a point on a [`PointTree`]: all children's bounds at once (the larger of
 //! the distances to the child's box and to its cylinder), the nearest child next, a search radius
-//! that shrinks, and a branch-free SIMD distance to the four triangles of a block at once.
+//! that shrinks, and a branch-free SIMD distance to the eight triangles of a block at once. A hint (the
+//! block of the answer for a point nearby) gives about the final radius before the walk starts.
 //!
-//! The cylinder distance is computed in `f32` and so are the triangle distances; so that rounding
-//! never lets it exceed a triangle's computed distance (which would change the answer), both the
-//! radius and the half height are grown by a slack of `2^-17` times the largest coordinate magnitude
-//! of the point and the mesh, far above either computation's error (a few dozen units in the last
-//! place of those magnitudes).
+//! The answer does not depend on the order of the visit nor on the hint: it is the triangle of least
+//! computed distance, the first block and lane among equals. For that, no bound may exceed the computed
+//! distance of a triangle inside it: the box and cylinder distances are computed in `f32`, and so are
+//! the triangle distances, so the boxes, radii and half heights are grown by a slack of `2^-17` times
+//! the largest coordinate magnitude of the point and the mesh, far above either computation's error
+//! (a few dozen units in the last place of those magnitudes).
 //!
 //! The block distance is, lane by lane, the distance to the triangle's plane where the point projects
 //! inside the triangle (by the precomputed barycentric rows), else the nearest of its three edges: the

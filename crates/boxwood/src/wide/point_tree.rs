@@ -1,10 +1,9 @@
-//! The tree the closest-point queries walk: the mesh's non-degenerate triangles packed four to a block
-//! with what a branch-free distance filter needs precomputed, under wide nodes over the blocks.
+//! The tree the closest-point queries walk: the mesh's non-degenerate triangles packed eight to a
+//! block with what a branch-free distance filter needs precomputed, under wide nodes over the blocks.
 //!
-//! Blocks are filled greedily from the canonical tree's leaves in depth-first order (neighbouring
-//! leaves are near each other, and whole leaves stay together where they fit), so nearly every lane
-//! holds a triangle; a binned SAH tree with one block per leaf is built over the blocks' boxes and
-//! collapsed into `W`-wide nodes, the largest child opened first.
+//! Blocks take whole small subtrees of the canonical tree in depth-first order, neighbours sharing a
+//! block where they fit and lie close (see `pack_leaves`); a binned SAH tree with one block per leaf
+//! is built over the blocks' boxes and collapsed into `W`-wide nodes, the largest child opened first.
 //!
 //! Each child also has a bounding cylinder (a flat disc for a patch of surface): its axis is the
 //! child's mean normal. For a point off a surface, the box of a patch beside the nearest one is often
@@ -35,7 +34,7 @@ pub(crate) struct PointBlock {
 }
 
 impl PointBlock {
-    /// Packs one to four triangles `(mesh index, corners)` of nonzero area.
+    /// Packs one to [`BLOCK_LANES`] triangles `(mesh index, corners)` of nonzero area.
     fn pack(tris: &[(u32, [Vec3; 3])]) -> Self {
         debug_assert!((1..=BLOCK_LANES).contains(&tris.len()));
         let mut block = Self {
