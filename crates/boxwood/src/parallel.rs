@@ -87,6 +87,19 @@ pub(crate) fn map_indices<R: Send>(
     }
 }
 
+/// Sorts `items`, not stably; in parallel when the `parallel` feature is on.
+pub(crate) fn sort_unstable<T: Ord + Send>(items: &mut [T]) {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        items.par_sort_unstable();
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        items.sort_unstable();
+    }
+}
+
 /// `f` of every item, in order; in parallel when the `parallel` feature is on. Each result depends only
 /// on its item, so the output does not depend on the thread count.
 pub(crate) fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {

@@ -162,7 +162,7 @@ impl MeshBvh {
 
     /// `query` of every point, run in the Morton order of the points within the tree's box, returned in
     /// input order: `query` gets runs of consecutive points in that order and answers each in turn.
-    fn map_in_morton_order<R: Send + Copy>(
+    fn map_in_morton_order<R: Send + Sync + Copy>(
         &self,
         points: &[Vec3],
         query: impl Fn(&mut dyn Iterator<Item = Vec3>) -> Vec<R> + Sync,
@@ -182,16 +182,20 @@ impl MeshBvh {
             .enumerate()
             .map(|(i, &c)| (c as u64) << 32 | i as u64)
             .collect();
-        order.sort_unstable();
+        parallel::sort_unstable(&mut order);
         let runs = parallel::map_chunks(&order, MORTON_RUN, |run| {
             query(&mut run.iter().map(|&w| points[w as u32 as usize]))
         });
-        let found: Vec<R> = runs.into_iter().flatten().collect();
-        let mut out = found.clone();
-        for (&w, r) in order.iter().zip(found) {
-            out[w as u32 as usize] = r;
+        // Each point's place in Morton order, then the results gathered in parallel: the one serial
+        // pass writes 4-byte places, not whole results.
+        let mut place = vec![0u32; points.len()];
+        for (k, &w) in order.iter().enumerate() {
+            place[w as u32 as usize] = k as u32;
         }
-        out
+        parallel::map_indices(points.len(), MORTON_RUN, |i| {
+            let k = place[i] as usize;
+            runs[k / MORTON_RUN][k % MORTON_RUN]
+        })
     }
 
     /// The `k` triangles nearest to `point`, by the distance of their closest points, as
