@@ -77,13 +77,20 @@ pub(crate) struct Staged(RunBounds);
 impl Tlas {
     /// Makes the records of the instances that go into the next tree (live instances of non-empty
     /// geometries, whose bounds `geometry_bounds` gives), leaving the tree as it is. Fails when an
-    /// instance's world box overflows `f32`.
+    /// instance's world box overflows `f32`, or when there are too many for the tree's indices.
     pub fn stage(
         &mut self,
         instances: &[Option<Instance>],
         geometry_bounds: &[Aabb],
     ) -> Result<Staged, Error> {
-        instance_refs(instances, geometry_bounds, &mut self.refs).map(Staged)
+        let bounds = instance_refs(instances, geometry_bounds, &mut self.refs)?;
+        // The builders' own limit (2n - 1 node indices in a u32), checked before anything changes.
+        if self.refs.len() >= u32::MAX as usize / 2 {
+            return Err(Error::TooLarge {
+                count: self.refs.len(),
+            });
+        }
+        Ok(Staged(bounds))
     }
 
     /// Rebuilds the tree over what [`Tlas::stage`] made of `instances` (the same ones).

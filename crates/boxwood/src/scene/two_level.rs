@@ -290,7 +290,8 @@ impl Scene {
     /// instances move far, while a rebuild over one box per instance is cheap (1,000 instances in under
     /// a millisecond, see `docs/BENCHMARKS.md`) and as good as new however they moved.
     ///
-    /// Fails, changing nothing, when an instance's world box overflows `f32`.
+    /// Fails, changing nothing, when an instance's world box overflows `f32` (or with 2^31 instances
+    /// or more, which the tree's indices cannot hold).
     pub fn commit(&mut self) -> Result<CommitReport, Error> {
         if !self.dirty {
             return Ok(CommitReport::default());
