@@ -178,3 +178,31 @@ pub(crate) fn for_each_chunk_mut<T: Send>(
             .for_each(|(k, c)| f(k, c));
     }
 }
+
+/// [`map_chunks_mut`] over two slices at once, cut at the same places (`b` at least as long as `a`):
+/// `f(k, a_chunk, b_chunk)`.
+pub(crate) fn map_chunk_pairs_mut<A: Send, B: Send, R: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    chunk: usize,
+    f: impl Fn(usize, &mut [A], &mut [B]) -> R + Sync + Send,
+) -> Vec<R> {
+    let chunk = chunk.max(1);
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, (a, b))| f(k, a, b))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        a.chunks_mut(chunk)
+            .zip(b.chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, (a, b))| f(k, a, b))
+            .collect()
+    }
+}

@@ -228,9 +228,13 @@ fn bad_input_is_a_clear_error() {
             })
         );
     }
-    // A transform that overflows f32 on the geometry's box fails the commit and changes nothing.
+    // A transform that overflows f32 on the geometry's box fails the commit and changes nothing:
+    // the instance moved in the same commit is still hit where it was committed.
     scene.commit().unwrap();
     let before = scene.stats();
+    let hit_before = scene.intersect(&down_z(0.5, 0.5));
+    assert_eq!(hit_before.map(|h| h.instance), Some(id));
+    scene.set_transform(id, at_z(-5.0)).unwrap();
     let huge = Affine3A::from_translation(Vec3::splat(f32::MAX));
     scene
         .add_instance(Instance::new(quad, huge * Affine3A::from_scale(Vec3::splat(1e38))).unwrap())
@@ -248,7 +252,7 @@ fn bad_input_is_a_clear_error() {
         },
         before
     );
-    assert!(scene.intersect(&down_z(0.5, 0.5)).is_some());
+    assert_eq!(scene.intersect(&down_z(0.5, 0.5)), hit_before);
 }
 
 /// Unit spheres around `centres`, as custom primitives: the analytic test, normals outward.

@@ -101,8 +101,9 @@ def test_intersect_and_occluded_match_brute_force(built):
     stats = scene.stats
     assert stats["geometries"] == 2 and stats["instances"] == 12 and stats["tlas_leaves"] == 12
     assert stats["blas_bytes"] > 0 and stats["tlas_bytes"] > 0
-    # Room for two 48-byte builder records per instance, kept for the next commit.
-    assert stats["tlas_build_bytes"] >= 2 * 48 * 12
+    # Room for two 48-byte builder records and a 64-byte staged entry per instance, kept for the
+    # next commit.
+    assert stats["tlas_build_bytes"] >= (2 * 48 + 64) * 12
 
 
 def test_masks_per_ray_and_for_all(built):

@@ -9,7 +9,7 @@
 
 use glam::{Vec3A, Vec3Swizzles};
 
-use super::partition::{partition_by, partition_into, Partition};
+use super::partition::{partition_by, partition_in_chunks, partition_into, Partition};
 use super::prim_ref::{PrimRef, RunBounds};
 use super::small_sweep;
 #[cfg(feature = "parallel")]
@@ -189,29 +189,25 @@ impl BinnedSplit {
     /// and returns the cheapest boundary; `None` when every centroid coincides or no boundary leaves
     /// primitives on both sides.
     ///
-    /// With `skip_narrow`, an axis along which the centroids spread less than [`NARROW`] times as
-    /// far as along the widest is neither binned nor swept: instances on a ground plane save a third
-    /// of the work for a SAH cost within 0.01 % (a split there leaves both children as wide as the
-    /// node on the other axes, which the SAH seldom prefers).
+    /// An axis along which the centroids spread less than `min_spread` times as far as along the
+    /// widest is neither binned nor swept (0 bins every axis): a split there leaves both children
+    /// about as wide as the node along the wider axes, which the SAH seldom prefers, so a builder
+    /// that must be fast saves the work at a small cost in quality.
     pub fn find(
         prims: &[PrimRef],
         bounds: &RunBounds,
         count: usize,
         bins: &mut Bins,
-        skip_narrow: bool,
+        min_spread: f32,
     ) -> Option<Self> {
         let extent = bounds.centroid_max - bounds.centroid_min;
         if extent.cmple(Vec3A::ZERO).all() {
             return None;
         }
-        let skip = if skip_narrow {
-            narrow_axis(extent)
-        } else {
-            NO_AXIS
-        };
+        let mask = wide_axes(extent, min_spread);
         let map = BinMap::new(bounds, extent, count);
-        bin(&map, prims, bins, skip);
-        let (axis, boundary, cost) = best_boundary(count, bins, extent, skip)?;
+        bin(&map, prims, bins, mask);
+        let (axis, boundary, cost) = best_boundary(count, bins, extent, mask)?;
         Some(Self {
             map,
             axis,
@@ -231,57 +227,63 @@ impl BinnedSplit {
         let plane = self.map.plane(self.axis, self.boundary);
         partition_into(src, dst, |p| plane.goes_left(p))
     }
-}
 
-/// Centroids spread along an axis less than this fraction of their widest spread make it narrow.
-const NARROW: f32 = 0.125;
-
-/// The axis index that stands for none.
-const NO_AXIS: usize = 3;
-
-/// The narrowest axis of a centroid extent if it is narrow, else [`NO_AXIS`].
-fn narrow_axis(extent: Vec3A) -> usize {
-    let axis = extent.min_position();
-    if extent[axis] < NARROW * extent.max_element() {
-        axis
-    } else {
-        NO_AXIS
+    /// The same split of a long run by all threads, in chunks of `chunk`, ending in `prims`
+    /// ([`partition_in_chunks`]); `spare` is as much room again.
+    pub fn partition_in_chunks(
+        &self,
+        prims: &mut [PrimRef],
+        spare: &mut [PrimRef],
+        chunk: usize,
+    ) -> Option<Partition> {
+        let plane = self.map.plane(self.axis, self.boundary);
+        partition_in_chunks(prims, spare, chunk, |p| plane.goes_left(p))
     }
 }
 
-/// Bins a run into the first `map.count` bins of each axis but `skip` (which may be [`NO_AXIS`]).
-fn bin_run(map: &BinMap, prims: &[PrimRef], bins: &mut Bins, skip: usize) {
-    // One copy of the loop per skipped axis, so the test of the axis is made once per run.
-    match skip {
-        0 => bin_run_skipping::<0>(map, prims, bins),
-        1 => bin_run_skipping::<1>(map, prims, bins),
-        2 => bin_run_skipping::<2>(map, prims, bins),
-        _ => bin_run_skipping::<NO_AXIS>(map, prims, bins),
+/// The axes (as bits: axis `a` is bit `a`) along which the centroids spread at least `min_spread`
+/// times as far as along the widest.
+fn wide_axes(extent: Vec3A, min_spread: f32) -> u8 {
+    let wide = extent.cmpge(Vec3A::splat(min_spread * extent.max_element()));
+    wide.bitmask() as u8
+}
+
+/// Bins a run into the first `map.count` bins of the axes in `mask`.
+fn bin_run(map: &BinMap, prims: &[PrimRef], bins: &mut Bins, mask: u8) {
+    // One copy of the loop per set of axes, so the test of an axis is made once per run.
+    match mask {
+        0b001 => bin_run_along::<0b001>(map, prims, bins),
+        0b010 => bin_run_along::<0b010>(map, prims, bins),
+        0b100 => bin_run_along::<0b100>(map, prims, bins),
+        0b011 => bin_run_along::<0b011>(map, prims, bins),
+        0b101 => bin_run_along::<0b101>(map, prims, bins),
+        0b110 => bin_run_along::<0b110>(map, prims, bins),
+        _ => bin_run_along::<0b111>(map, prims, bins),
     }
 }
 
-fn bin_run_skipping<const SKIP: usize>(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
+fn bin_run_along<const AXES: u8>(map: &BinMap, prims: &[PrimRef], bins: &mut Bins) {
     let count = map.count;
-    clear::<SKIP>(&mut bins.rows, count);
+    clear::<AXES>(&mut bins.rows, count);
     if prims.len() < TWO_ROW_SETS_MIN {
         prims
             .iter()
-            .for_each(|p| add::<SKIP>(map, p, &mut bins.rows));
+            .for_each(|p| add::<AXES>(map, p, &mut bins.rows));
         return;
     }
     // Two primitives in a row in the same bin would wait for each other's stores: alternating between
     // two sets of rows halves those chains, and the merge costs a few bins.
-    clear::<SKIP>(&mut bins.odd_rows, count);
+    clear::<AXES>(&mut bins.odd_rows, count);
     let pairs = prims.chunks_exact(2);
     if let [last] = pairs.remainder() {
-        add::<SKIP>(map, last, &mut bins.rows);
+        add::<AXES>(map, last, &mut bins.rows);
     }
     for pair in pairs {
-        add::<SKIP>(map, &pair[0], &mut bins.rows);
-        add::<SKIP>(map, &pair[1], &mut bins.odd_rows);
+        add::<AXES>(map, &pair[0], &mut bins.rows);
+        add::<AXES>(map, &pair[1], &mut bins.odd_rows);
     }
     for (axis, (row, odd)) in bins.rows.iter_mut().zip(&bins.odd_rows).enumerate() {
-        if axis != SKIP {
+        if AXES >> axis & 1 == 1 {
             row[..count]
                 .iter_mut()
                 .zip(&odd[..count])
@@ -293,30 +295,30 @@ fn bin_run_skipping<const SKIP: usize>(map: &BinMap, prims: &[PrimRef], bins: &m
 /// Runs at least this long are binned into two sets of rows.
 const TWO_ROW_SETS_MIN: usize = 64;
 
-fn clear<const SKIP: usize>(rows: &mut [[Bin; MAX_BINS]; 3], count: usize) {
+fn clear<const AXES: u8>(rows: &mut [[Bin; MAX_BINS]; 3], count: usize) {
     for (axis, row) in rows.iter_mut().enumerate() {
-        if axis != SKIP {
+        if AXES >> axis & 1 == 1 {
             row[..count].fill(Bin::EMPTY);
         }
     }
 }
 
 #[inline(always)]
-fn add<const SKIP: usize>(map: &BinMap, p: &PrimRef, rows: &mut [[Bin; MAX_BINS]; 3]) {
+fn add<const AXES: u8>(map: &BinMap, p: &PrimRef, rows: &mut [[Bin; MAX_BINS]; 3]) {
     let [x, y, z] = map.bins(p.centroid.into());
     let [xs, ys, zs] = rows;
-    if SKIP != 0 {
+    if AXES & 0b001 != 0 {
         xs[x].add(p);
     }
-    if SKIP != 1 {
+    if AXES & 0b010 != 0 {
         ys[y].add(p);
     }
-    if SKIP != 2 {
+    if AXES & 0b100 != 0 {
         zs[z].add(p);
     }
 }
 
-fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins, skip: usize) {
+fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins, mask: u8) {
     #[cfg(feature = "parallel")]
     if prims.len() >= PARALLEL_BINNING_MIN {
         use rayon::prelude::*;
@@ -324,7 +326,7 @@ fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins, skip: usize) {
             .par_chunks(PARALLEL_PASS_CHUNK.max(prims.len() / 64))
             .map(|chunk| {
                 let mut own = Box::<Bins>::default();
-                bin_run(map, chunk, &mut own, skip);
+                bin_run(map, chunk, &mut own, mask);
                 own
             })
             .reduce_with(|mut a, b| {
@@ -338,21 +340,21 @@ fn bin(map: &BinMap, prims: &[PrimRef], bins: &mut Bins, skip: usize) {
         }
         return;
     }
-    bin_run(map, prims, bins, skip)
+    bin_run(map, prims, bins, mask)
 }
 
 /// The cheapest boundary between `nb` bins: `(axis, bin, cost)`, splitting before `bin`, the cost in
 /// units of half area times primitive count.
-/// Axis `skip` (or none, for [`NO_AXIS`]) is left out.
+/// Only the axes in `mask` are tried.
 fn best_boundary(
     nb: usize,
     bins: &mut Bins,
     extent: Vec3A,
-    skip: usize,
+    mask: u8,
 ) -> Option<(usize, usize, f32)> {
     let mut best: Option<(usize, usize, f32)> = None;
     for axis in 0..3 {
-        if extent[axis] <= 0.0 || axis == skip {
+        if extent[axis] <= 0.0 || mask >> axis & 1 == 0 {
             continue;
         }
         let row = &bins.rows[axis][..nb];
@@ -413,8 +415,7 @@ impl SplitRule for BinnedSah {
                 right: RunBounds::of(right),
             });
         }
-        let Some(split) =
-            BinnedSplit::find(prims, &node.bounds, self.bins, &mut scratch.bins, false)
+        let Some(split) = BinnedSplit::find(prims, &node.bounds, self.bins, &mut scratch.bins, 0.0)
         else {
             return Decision::NoSplit;
         };
@@ -433,10 +434,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_axis_is_narrow_under_an_eighth_of_the_widest() {
-        assert_eq!(narrow_axis(Vec3A::new(100.0, 1.0, 80.0)), 1);
-        assert_eq!(narrow_axis(Vec3A::new(100.0, 20.0, 80.0)), NO_AXIS);
-        assert_eq!(narrow_axis(Vec3A::new(3.0, 100.0, 0.0)), 2);
-        assert_eq!(narrow_axis(Vec3A::new(5.0, 5.0, 5.0)), NO_AXIS);
+    fn axes_spread_less_than_the_fraction_are_left_out() {
+        assert_eq!(wide_axes(Vec3A::new(100.0, 1.0, 80.0), 0.125), 0b101);
+        assert_eq!(wide_axes(Vec3A::new(100.0, 20.0, 80.0), 0.125), 0b111);
+        assert_eq!(wide_axes(Vec3A::new(3.0, 100.0, 0.0), 0.125), 0b010);
+        assert_eq!(wide_axes(Vec3A::new(5.0, 5.0, 5.0), 1.0), 0b111);
+        assert_eq!(wide_axes(Vec3A::new(100.0, 20.0, 80.0), 0.7), 0b101);
+        assert_eq!(wide_axes(Vec3A::new(100.0, 20.0, 80.0), 1.0), 0b001);
+        // Flat axes too are binned when nothing is left out (the sweep skips them).
+        assert_eq!(wide_axes(Vec3A::new(0.0, 0.0, 3.0), 0.0), 0b111);
     }
 }

@@ -112,6 +112,12 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
         slot_base,
     } = task;
     let n = prims.len();
+    // A small subtree is at most `EXHAUSTIVE_MAX - 1` levels deep: below the depth limit, it is
+    // built without tasks, partitions or bounds of its children (about half of all interior nodes).
+    if n <= EXHAUSTIVE_MAX && depth + EXHAUSTIVE_MAX as u32 <= config.max_depth {
+        let height = small_subtree(prims, ids, first, slots, slot_base);
+        return (Node::interior(&bounds.bounds(), slot_base), depth + height);
+    }
     let node_box = bounds.bounds();
     let (partition, moved) = split(prims, spare, &bounds, depth, config, bins);
     // The children's primitives are where the split left them; the other buffer is their room.
@@ -167,6 +173,18 @@ fn subtree(config: &BuildConfig, bins: &mut Bins, task: Task) -> (Node, u32) {
 /// two thirds of them one way, which only finer tasks even out between the threads.
 const PARALLEL_SUBTREE_MIN: usize = 1024;
 
+/// A node is binned only along the axes where its centroids spread at least this fraction as far as
+/// along the widest (instances on a ground plane: never the vertical, and often one axis only).
+/// Against binning all three: 10,000 instances scattered on a plane have a SAH cost 0.2 % higher,
+/// for 7 % less work per rebuild (an eighth: +0.0 %, 0 %; a half: +0.04 %, -4 %; the widest only:
+/// +1.0 %, -14 %).
+const MIN_SPREAD: f32 = 0.7;
+
+/// Nodes of at least this many primitives are partitioned by all threads, in chunks of
+/// [`PARALLEL_PARTITION_CHUNK`].
+const PARALLEL_PARTITION_MIN: usize = 8192;
+const PARALLEL_PARTITION_CHUNK: usize = 2048;
+
 /// Nodes of at most this many primitives try every split into two sides (1 for two primitives, 3 for
 /// three, 7 for four): about half the interior nodes, where binning three axes costs more than that.
 const EXHAUSTIVE_MAX: usize = 4;
@@ -184,31 +202,90 @@ fn split(
 ) -> (Partition, bool) {
     if depth < config.max_depth {
         if prims.len() <= EXHAUSTIVE_MAX {
-            return (exhaustive_split(prims), false);
+            let left_count = exhaustive_split(prims);
+            let partition = Partition {
+                left_count,
+                left: RunBounds::of(&prims[..left_count]),
+                right: RunBounds::of(&prims[left_count..]),
+            };
+            return (partition, false);
         }
         let count = bin_count(prims.len(), config.bins);
-        let binned = BinnedSplit::find(prims, bounds, count, bins, true)
-            .and_then(|s| s.partition_into(prims, spare));
-        if let Some(partition) = binned {
-            return (partition, true);
+        if let Some(split) = BinnedSplit::find(prims, bounds, count, bins, MIN_SPREAD) {
+            // The root of thousands of instances is split by both threads; below it, the
+            // subtrees already run on both.
+            if prims.len() >= PARALLEL_PARTITION_MIN {
+                if let Some(partition) =
+                    split.partition_in_chunks(prims, spare, PARALLEL_PARTITION_CHUNK)
+                {
+                    return (partition, false);
+                }
+            } else if let Some(partition) = split.partition_into(prims, spare) {
+                return (partition, true);
+            }
         }
     }
     let axis = bounds.centroid_bounds().largest_axis();
     (count_median(prims, axis), false)
 }
 
+/// Builds the descendants of a node of 2 to [`EXHAUSTIVE_MAX`] primitives into its `2n - 2` slots
+/// (global index `slot_base` onwards), splitting each by [`exhaustive_split`], and fills its part of
+/// the primitive order (global index `first` onwards); returns the height of its deepest leaf.
+fn small_subtree(
+    prims: &mut [PrimRef],
+    ids: &mut [u32],
+    first: u32,
+    slots: &mut [Node],
+    slot_base: u32,
+) -> u32 {
+    let nl = exhaustive_split(prims);
+    let (left_prims, right_prims) = prims.split_at_mut(nl);
+    let (left_ids, right_ids) = ids.split_at_mut(nl);
+    let (pair, descendants) = slots.split_at_mut(2);
+    let (left_slots, right_slots) = descendants.split_at_mut(2 * nl - 2);
+    let (left, left_height) = small_child(left_prims, left_ids, first, left_slots, slot_base + 2);
+    let (right, right_height) = small_child(
+        right_prims,
+        right_ids,
+        first + nl as u32,
+        right_slots,
+        slot_base + 2 * nl as u32,
+    );
+    pair[0] = left;
+    pair[1] = right;
+    1 + left_height.max(right_height)
+}
+
+/// A child of [`small_subtree`] (same arguments): a leaf, made here without a call of its own, or a
+/// smaller subtree; with its height.
+#[inline(always)]
+fn small_child(
+    prims: &mut [PrimRef],
+    ids: &mut [u32],
+    first: u32,
+    slots: &mut [Node],
+    slot_base: u32,
+) -> (Node, u32) {
+    let bounds = prims.iter().fold(Aabb::EMPTY, |b, p| {
+        b.union(&Aabb::new(p.min.into(), p.max.into()))
+    });
+    if let [prim] = prims {
+        ids[0] = prim.id;
+        return (Node::leaf(&bounds, first, 1), 0);
+    }
+    let height = small_subtree(prims, ids, first, slots, slot_base);
+    (Node::interior(&bounds, slot_base), height)
+}
+
 /// The split of 2 to [`EXHAUSTIVE_MAX`] primitives with the least SAH cost, the left side moved to the
-/// front in order.
-fn exhaustive_split(prims: &mut [PrimRef]) -> Partition {
+/// front in order; returns the left count.
+fn exhaustive_split(prims: &mut [PrimRef]) -> usize {
     let n = prims.len();
     debug_assert!((2..=EXHAUSTIVE_MAX).contains(&n));
     if n == 2 {
         // One split only, in the order given: a third of all interior nodes.
-        return Partition {
-            left_count: 1,
-            left: RunBounds::of(&prims[..1]),
-            right: RunBounds::of(&prims[1..]),
-        };
+        return 1;
     }
     // A split is the bit mask of its left side; the last primitive always goes right, so each split
     // is tried once. Costs are finite (the boxes are) or, for boxes near `f32::MAX`, infinite, in
@@ -243,12 +320,7 @@ fn exhaustive_split(prims: &mut [PrimRef]) -> Partition {
         }
     }
     prims.copy_from_slice(&ordered[..n]);
-    let left_count = mask.count_ones() as usize;
-    Partition {
-        left_count,
-        left: RunBounds::of(&prims[..left_count]),
-        right: RunBounds::of(&prims[left_count..]),
-    }
+    mask.count_ones() as usize
 }
 
 #[cfg(test)]
@@ -271,17 +343,14 @@ mod tests {
         let unit = |x: f32| Aabb::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x + 1.0, 1.0, 1.0));
         // Interleaved, so that no split by position in the run is the answer.
         let mut run = prims(&[unit(0.0), unit(10.0), unit(0.5), unit(10.5)]);
-        let split = exhaustive_split(&mut run);
-        assert_eq!(split.left_count, 2);
+        assert_eq!(exhaustive_split(&mut run), 2);
         let (left, right) = run.split_at(2);
         let mut sides = [ids(left), ids(right)];
         sides.sort();
         assert_eq!(sides, [vec![0, 2], vec![1, 3]]);
-        assert_eq!(split.left.bounds(), unit(0.0).union(&unit(0.5)));
         // Three: the far one alone.
         let mut run = prims(&[unit(0.0), unit(20.0), unit(0.5)]);
-        let split = exhaustive_split(&mut run);
-        let lone = if split.left_count == 1 {
+        let lone = if exhaustive_split(&mut run) == 1 {
             &run[..1]
         } else {
             &run[2..]
@@ -293,7 +362,7 @@ mod tests {
     fn equal_boxes_split_evenly() {
         let same = vec![Aabb::new(Vec3::ZERO, Vec3::ONE); 4];
         let mut run = prims(&same);
-        assert_eq!(exhaustive_split(&mut run).left_count, 2);
+        assert_eq!(exhaustive_split(&mut run), 2);
         assert_eq!(ids(&run), [0, 1, 2, 3]);
     }
 }

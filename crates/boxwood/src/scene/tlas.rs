@@ -11,9 +11,6 @@ use crate::build::prim_ref::{PrimRef, RunBounds};
 use crate::geometry::ray_through;
 use crate::{parallel, Aabb, BuildConfig, BuilderKind, Bvh, Error, Ray};
 
-/// Leaves per task of the parallel pass that writes the entries.
-const ENTRY_CHUNK: usize = 2048;
-
 /// What a ray reports of the closest instance hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SceneHit {
@@ -34,7 +31,7 @@ pub struct SceneHit {
     pub normal: Vec3,
 }
 
-/// Per TLAS leaf, in BVH order, what the traversal needs of an instance as it was committed.
+/// Per instance id, what the traversal needs of an instance as it was committed.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct TlasEntry {
     pub object_from_world: Affine3A,
@@ -45,7 +42,7 @@ pub(crate) struct TlasEntry {
 }
 
 impl TlasEntry {
-    fn new(id: u32, instance: &Instance) -> Self {
+    pub(crate) fn new(id: u32, instance: &Instance) -> Self {
         TlasEntry {
             object_from_world: *instance.transform.object_from_world(),
             geometry: instance.geometry.0,
@@ -65,7 +62,12 @@ const TLAS_LEAF_SIZE: u32 = 1;
 #[derive(Default)]
 pub(crate) struct Tlas {
     bvh: Bvh,
+    /// By instance id (a removed instance's entry is never read): made with the records, so a
+    /// rebuild gathers nothing.
     entries: Vec<TlasEntry>,
+    /// The entries [`Tlas::stage`] made, which become `entries` when the tree is rebuilt over them
+    /// (a failed commit leaves the committed ones alone).
+    staged_entries: Vec<TlasEntry>,
     /// The builder's records of the instances ([`Tlas::stage`]) and as much room again.
     refs: Vec<PrimRef>,
     spare: Vec<PrimRef>,
@@ -83,7 +85,12 @@ impl Tlas {
         instances: &[Option<Instance>],
         geometry_bounds: &[Aabb],
     ) -> Result<Staged, Error> {
-        let bounds = instance_refs(instances, geometry_bounds, &mut self.refs)?;
+        let bounds = instance_refs(
+            instances,
+            geometry_bounds,
+            &mut self.refs,
+            &mut self.staged_entries,
+        )?;
         // The builders' own limit (2n - 1 node indices in a u32), checked before anything changes.
         if self.refs.len() >= u32::MAX as usize / 2 {
             return Err(Error::TooLarge {
@@ -93,13 +100,8 @@ impl Tlas {
         Ok(Staged(bounds))
     }
 
-    /// Rebuilds the tree over what [`Tlas::stage`] made of `instances` (the same ones).
-    pub fn rebuild(
-        &mut self,
-        staged: Staged,
-        instances: &[Option<Instance>],
-        builder: BuilderKind,
-    ) -> Result<(), Error> {
+    /// Rebuilds the tree over what [`Tlas::stage`] made.
+    pub fn rebuild(&mut self, staged: Staged, builder: BuilderKind) -> Result<(), Error> {
         let config = BuildConfig {
             max_leaf_size: TLAS_LEAF_SIZE,
             ..BuildConfig::new(builder)
@@ -121,19 +123,7 @@ impl Tlas {
             let refs = &self.refs;
             self.bvh.map_prim_indices(|i| refs[i as usize].id);
         }
-        self.entries
-            .resize(self.bvh.prim_indices().len(), TlasEntry::default());
-        parallel::map_into(
-            self.bvh.prim_indices(),
-            &mut self.entries,
-            ENTRY_CHUNK,
-            |&id| {
-                let instance = instances[id as usize]
-                    .as_ref()
-                    .expect("only live instances are staged");
-                TlasEntry::new(id, instance)
-            },
-        );
+        std::mem::swap(&mut self.entries, &mut self.staged_entries);
         Ok(())
     }
 
@@ -146,10 +136,11 @@ impl Tlas {
         self.bvh.stats().bytes + std::mem::size_of_val(self.entries.as_slice())
     }
 
-    /// The room for the builder's records, kept for the next rebuild (it may have grown in a commit
-    /// that failed).
+    /// The room for the builder's records and the staged entries, kept for the next rebuild (it may
+    /// have grown in a commit that failed).
     pub fn build_bytes(&self) -> usize {
         (self.refs.capacity() + self.spare.capacity()) * std::mem::size_of::<PrimRef>()
+            + self.staged_entries.capacity() * std::mem::size_of::<TlasEntry>()
     }
 
     pub fn bounds(&self) -> Aabb {
@@ -162,24 +153,24 @@ impl Tlas {
     /// The closest hit over instances whose mask shares a bit with `mask`.
     #[inline]
     pub fn intersect(&self, blases: &[Blas], ray: &Ray, mask: u32) -> Option<SceneHit> {
-        let (_, (slot, hit)) = self.bvh.closest_hit(ray, |slot, _, t_max| {
-            let e = &self.entries[slot as usize];
+        let (_, (id, hit)) = self.bvh.closest_hit(ray, |_, id, t_max| {
+            let e = &self.entries[id as usize];
             if e.mask & mask == 0 {
                 return None;
             }
             // The closest hit so far bounds the search in the instance.
             let local = ray_through(&e.object_from_world, ray, t_max);
             let hit = blases[e.geometry as usize].intersect(&local)?;
-            Some((hit.t, (slot, hit)))
+            Some((hit.t, (id, hit)))
         })?;
-        Some(self.finish(blases, slot, &hit))
+        Some(self.finish(blases, id, &hit))
     }
 
     /// Whether any instance whose mask shares a bit with `mask` is hit.
     #[inline]
     pub fn occluded(&self, blases: &[Blas], ray: &Ray, mask: u32) -> bool {
-        self.bvh.any_hit(ray, |slot, _| {
-            let e = &self.entries[slot as usize];
+        self.bvh.any_hit(ray, |_, id| {
+            let e = &self.entries[id as usize];
             e.mask & mask != 0
                 && blases[e.geometry as usize].occluded(&ray_through(
                     &e.object_from_world,
@@ -190,8 +181,8 @@ impl Tlas {
     }
 
     /// The reported hit, its normal computed once for the winner.
-    fn finish(&self, blases: &[Blas], slot: u32, hit: &BlasHit) -> SceneHit {
-        let e = &self.entries[slot as usize];
+    fn finish(&self, blases: &[Blas], id: u32, hit: &BlasHit) -> SceneHit {
+        let e = &self.entries[id as usize];
         SceneHit {
             t: hit.t,
             u: hit.u,

@@ -77,8 +77,8 @@ pub struct SceneStats {
     /// The TLAS tree and its per-instance records.
     pub tlas_bytes: usize,
     /// What the TLAS builder keeps from one commit to the next, so that moving instances allocates
-    /// nothing: room for two 48-byte records per instance (not part of the committed state: a commit
-    /// that fails may grow it).
+    /// nothing: room for two 48-byte records and one 64-byte staged entry per instance (not part of
+    /// the committed state: a commit that fails may grow it).
     pub tlas_build_bytes: usize,
 }
 
@@ -321,8 +321,7 @@ impl Scene {
             };
             report.geometry_updates.push((g, t.update(mesh, policy)?));
         }
-        self.tlas
-            .rebuild(staged, &self.instances, self.tlas_builder)?;
+        self.tlas.rebuild(staged, self.tlas_builder)?;
         self.free_ids.append(&mut self.removed_ids);
         self.committed_instances = self.live_instances;
         self.dirty = false;
