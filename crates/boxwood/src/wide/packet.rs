@@ -140,28 +140,56 @@ pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize, const KZ: usize>(
     t_min: S::F,
     t_max: S::F,
 ) -> BlockHits<S::F> {
+    let corners = shear::<S, P, KZ>(packet, ray);
+    let mut edges = edge_functions::<S, P>(&corners);
+    let exact = S::eq(edges[0], ray.zero) | S::eq(edges[1], ray.zero) | S::eq(edges[2], ray.zero);
+    if exact != 0 {
+        edges = edges_in_f64::<S, P>(exact, &corners, edges);
+    }
+    decide::<S, P>(&corners, edges, ray, t_min, t_max)
+}
+
+/// The three corners relative to the origin and sheared, `[x, y, z]` per corner (the paper's names).
+#[inline(always)]
+unsafe fn shear<S: Simd<P>, const P: usize, const KZ: usize>(
+    packet: &TriPacket<P>,
+    ray: &PacketRay<S::F>,
+) -> [[S::F; 3]; 3] {
     let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
-    // One corner relative to the origin, sheared: (x, y, z) of the paper.
     let corner = |c: usize| {
         let rel = |axis: usize| S::sub(S::load(&packet.corners[c][axis]), ray.origin[axis]);
         let z = rel(KZ);
-        (
+        [
             S::sub(rel(kx), S::mul(ray.sx, z)),
             S::sub(rel(ky), S::mul(ray.sy, z)),
             z,
-        )
+        ]
     };
-    let (ax, ay, az) = corner(0);
-    let (bx, by, bz) = corner(1);
-    let (cx, cy, cz) = corner(2);
-    let mut u = S::sub(S::mul(cx, by), S::mul(cy, bx));
-    let mut v = S::sub(S::mul(ax, cy), S::mul(ay, cx));
-    let mut w = S::sub(S::mul(bx, ay), S::mul(by, ax));
+    [corner(0), corner(1), corner(2)]
+}
+
+/// The edge functions `[u, v, w]` of the sheared corners.
+#[inline(always)]
+unsafe fn edge_functions<S: Simd<P>, const P: usize>(
+    [[ax, ay, _], [bx, by, _], [cx, cy, _]]: &[[S::F; 3]; 3],
+) -> [S::F; 3] {
+    [
+        S::sub(S::mul(*cx, *by), S::mul(*cy, *bx)),
+        S::sub(S::mul(*ax, *cy), S::mul(*ay, *cx)),
+        S::sub(S::mul(*bx, *ay), S::mul(*by, *ax)),
+    ]
+}
+
+/// The hit decision from the edge functions, as the scalar test's tail.
+#[inline(always)]
+unsafe fn decide<S: Simd<P>, const P: usize>(
+    [[_, _, az], [_, _, bz], [_, _, cz]]: &[[S::F; 3]; 3],
+    [u, v, w]: [S::F; 3],
+    ray: &PacketRay<S::F>,
+    t_min: S::F,
+    t_max: S::F,
+) -> BlockHits<S::F> {
     let zero = ray.zero;
-    let exact = S::eq(u, zero) | S::eq(v, zero) | S::eq(w, zero);
-    if exact != 0 {
-        (u, v, w) = edges_in_f64::<S, P>(exact, [ax, ay, bx, by, cx, cy], [u, v, w]);
-    }
     // The scalar test's "some edge function negative and some positive", as the sign of the smallest and
     // the largest. A lane with a NaN edge function may answer otherwise, but its `det` and `t` are NaN,
     // so it misses either way.
@@ -169,8 +197,11 @@ pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize, const KZ: usize>(
     let positive = S::lt(zero, S::max(S::max(u, v), w));
     let det = S::add(S::add(u, v), w);
     let t_scaled = S::add(
-        S::add(S::mul(u, S::mul(ray.sz, az)), S::mul(v, S::mul(ray.sz, bz))),
-        S::mul(w, S::mul(ray.sz, cz)),
+        S::add(
+            S::mul(u, S::mul(ray.sz, *az)),
+            S::mul(v, S::mul(ray.sz, *bz)),
+        ),
+        S::mul(w, S::mul(ray.sz, *cz)),
     );
     let inv_det = S::div(ray.one, det);
     let t = S::mul(t_scaled, inv_det);
@@ -186,15 +217,17 @@ pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize, const KZ: usize>(
 }
 
 /// The scalar test's `f64` fallback for the lanes in `lanes`: all three edge functions again from the
-/// same `f32` inputs.
+/// same `f32` inputs. Inlined rather than called (a call would make the common case save its vector
+/// registers around it, about a tenth of an occlusion ray's block-test instructions) and marked cold,
+/// since it is rare: a ray through an edge or a vertex to the last bit.
 #[cold]
-#[inline(never)]
+#[inline(always)]
 unsafe fn edges_in_f64<S: Simd<P>, const P: usize>(
     lanes: u32,
-    sheared: [S::F; 6],
+    [[ax, ay, _], [bx, by, _], [cx, cy, _]]: &[[S::F; 3]; 3],
     edges: [S::F; 3],
-) -> (S::F, S::F, S::F) {
-    let [ax, ay, bx, by, cx, cy] = sheared.map(|x| S::store(x).map(f64::from));
+) -> [S::F; 3] {
+    let [ax, ay, bx, by, cx, cy] = [ax, ay, bx, by, cx, cy].map(|x| S::store(*x).map(f64::from));
     let [mut u, mut v, mut w] = edges.map(|e| S::store(e));
     for lane in 0..P {
         if lanes & (1 << lane) != 0 {
@@ -203,5 +236,118 @@ unsafe fn edges_in_f64<S: Simd<P>, const P: usize>(
             w[lane] = (bx[lane] * ay[lane] - by[lane] * ax[lane]) as f32;
         }
     }
-    (S::load(&u), S::load(&v), S::load(&w))
+    [S::load(&u), S::load(&v), S::load(&w)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::lanes::Scalar;
+    #[cfg(target_arch = "x86_64")]
+    use super::super::lanes_x86::Sse4;
+    use super::*;
+    use crate::geometry::intersect_triangle_along;
+    use crate::test_rng::TestRng;
+    use crate::Ray;
+
+    /// A block's triangles (`(mesh index, corners)`, as [`TriPacket::pack`] takes them).
+    type Block = Vec<(u32, [Vec3; 3])>;
+
+    /// Every lane of the block test against the scalar test, for a block of 4 (unused lanes NaN).
+    unsafe fn check_block<S: Simd<4>, const KZ: usize>(
+        tris: &[(u32, [Vec3; 3])],
+        ray: &Ray,
+    ) -> u32 {
+        let wray = WatertightRay::new(ray);
+        assert_eq!(wray.kz, KZ);
+        let packet = TriPacket::<4>::pack(tris);
+        let block_ray = PacketRay::new::<S, 4>(&wray);
+        let (t_min, t_max) = (ray.t_min, ray.t_max);
+        let hits = test_block::<S, 4, KZ>(&packet, &block_ray, S::splat(t_min), S::splat(t_max));
+        let t = S::store(hits.t);
+        for (lane, (_, tri)) in tris.iter().enumerate() {
+            let expected = if is_degenerate(*tri) {
+                None
+            } else {
+                intersect_triangle_along::<KZ>(&wray, tri, t_min, t_max)
+            };
+            let hit = hits.mask & (1 << lane) != 0;
+            assert_eq!(hit, expected.is_some(), "lane {lane} of {tris:?}, {ray:?}");
+            if let Some(e) = expected {
+                assert_eq!(t[lane].to_bits(), e.t.to_bits(), "t of lane {lane}");
+            }
+        }
+        hits.mask
+    }
+
+    /// Triangles on an integer grid hit by rays along an axis through grid points: edge functions that
+    /// are exactly zero (the `f64` path) in many blocks, mixed with ordinary lanes and degenerate ones.
+    fn grid_cases<const KZ: usize>(seed: u64) -> Vec<(Block, Ray)> {
+        let mut rng = TestRng(seed);
+        let grid = |rng: &mut TestRng| (rng.signed() * 3.0).round();
+        let axis = |x: f32, y: f32, z: f32| match KZ {
+            0 => Vec3::new(z, x, y),
+            1 => Vec3::new(y, z, x),
+            _ => Vec3::new(x, y, z),
+        };
+        (0..400)
+            .map(|_| {
+                let tris = (0..4)
+                    .map(|i| {
+                        let corner = |rng: &mut TestRng| {
+                            axis(grid(rng), grid(rng), grid(rng) + 10.0 * (i as f32 + 1.0))
+                        };
+                        (i, [corner(&mut rng), corner(&mut rng), corner(&mut rng)])
+                    })
+                    .collect();
+                let origin = axis(grid(&mut rng), grid(&mut rng), -5.0);
+                // Mostly along the axis (through grid points), sometimes tilted a little.
+                let tilt = if rng.next_u64().is_multiple_of(3) {
+                    0.01
+                } else {
+                    0.0
+                };
+                let dir = axis(tilt * rng.signed(), tilt * rng.signed(), 1.0);
+                let t_max = if rng.next_u64().is_multiple_of(4) {
+                    25.0
+                } else {
+                    f32::INFINITY
+                };
+                (tris, Ray::with_range(origin, dir, 0.0, t_max))
+            })
+            .collect()
+    }
+
+    fn all_paths_match_scalar<const KZ: usize>() {
+        let mut exact_blocks = 0;
+        let mut hits = 0;
+        for (tris, ray) in grid_cases::<KZ>(7 + KZ as u64) {
+            let wray = WatertightRay::new(&ray);
+            let packet = TriPacket::<4>::pack(&tris);
+            // SAFETY (here and below): the scalar lanes run anywhere; SSE is part of the x86-64 baseline.
+            let edges = unsafe {
+                let block_ray = PacketRay::new::<Scalar, 4>(&wray);
+                edge_functions::<Scalar, 4>(&shear::<Scalar, 4, KZ>(&packet, &block_ray))
+            };
+            exact_blocks += edges.iter().flatten().any(|&e| e == 0.0) as u32;
+            unsafe {
+                let mask = check_block::<Scalar, KZ>(&tris, &ray);
+                hits += mask.count_ones();
+                #[cfg(target_arch = "x86_64")]
+                assert_eq!(check_block::<Sse4, KZ>(&tris, &ray), mask);
+            }
+        }
+        // The cases must reach the `f64` path and hit something, or the test checks little.
+        assert!(
+            exact_blocks > 50,
+            "only {exact_blocks} blocks with an exact zero"
+        );
+        assert!(hits > 100, "only {hits} hits");
+    }
+
+    #[test]
+    fn block_test_equals_the_scalar_test_with_exact_zero_edges() {
+        all_paths_match_scalar::<0>();
+        all_paths_match_scalar::<1>();
+        all_paths_match_scalar::<2>();
+    }
 }

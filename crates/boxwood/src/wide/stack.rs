@@ -81,6 +81,21 @@ impl WideStack<'_> {
     }
 }
 
+/// `entries` in the order [`WideStack::sort_top_nearest_last`] pops them when they are pushed in
+/// reverse (nearest first; equal distances in the given order): a stable bubble sort, whose fixed
+/// compare-and-swaps stay in registers for a handful of entries.
+#[inline(always)]
+pub(super) fn nearest_first<const N: usize>(mut entries: [Entry; N]) -> [Entry; N] {
+    for pass in 1..N {
+        for i in 0..N - pass {
+            if entries[i + 1].t_near < entries[i].t_near {
+                entries.swap(i, i + 1);
+            }
+        }
+    }
+    entries
+}
+
 /// Runs `f` with an empty stack that holds `needed` entries: on the machine stack when they fit (the
 /// buffer left uninitialised: kilobytes to clear for every ray otherwise), else on the heap.
 #[inline(always)]
@@ -139,6 +154,27 @@ mod tests {
                 assert_eq!(order, [2, 3, 1, 0]);
                 assert_eq!(s.len(), 0);
             });
+        }
+    }
+
+    /// Pushing entries and sorting the top, then popping, gives the order `nearest_first` gives for
+    /// the entries reversed, ties included (distances from a set of four, so ties are common).
+    #[test]
+    fn nearest_first_pops_as_the_stack_sort_does() {
+        let mut rng = crate::test_rng::TestRng(11);
+        for _ in 0..2000 {
+            let pushed: [Entry; 3] =
+                std::array::from_fn(|i| entry(i as u32, (rng.next_u64() % 4) as f32));
+            let popped: Vec<u32> = with_stack(4, |s| {
+                // SAFETY: three pushes into a stack of four.
+                unsafe { pushed.iter().for_each(|&e| s.push(e)) };
+                s.sort_top_nearest_last(0);
+                std::iter::from_fn(|| s.pop()).map(|e| e.node).collect()
+            });
+            let mut reversed = pushed;
+            reversed.reverse();
+            let ordered = nearest_first(reversed).map(|e| e.node);
+            assert_eq!(popped, ordered, "{:?}", pushed.map(|e| e.t_near));
         }
     }
 }

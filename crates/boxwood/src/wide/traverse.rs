@@ -4,7 +4,7 @@
 use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
-use super::stack::{with_stack, WideStack};
+use super::stack::{nearest_first, with_stack, WideStack};
 use crate::geometry::{TriangleHit, WatertightRay};
 use crate::prefetch::prefetch_at;
 use crate::query::Entry;
@@ -70,10 +70,12 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
 }
 
 /// Visits the leaves the ray reaches: `leaf(first_packet, packets)` returns whether to stop and the new
-/// distance limit (`leaves` are the packets, only asked for ahead of use). With `NEAREST_FIRST`, the hit children of a node are visited nearest first (one and
-/// two hit children, the common cases, take no sort) and entries beyond the limit are dropped; without
-/// it (any-hit queries, whose limit never shrinks), in lane order, with no distances kept: as Embree's
-/// occlusion traversal does, since any hit ends the search wherever it lies.
+/// distance limit (`leaves` are the packets, only asked for ahead of use). With `NEAREST_FIRST`, the hit
+/// children of a node are visited nearest first (one to three hit children, the common cases, are
+/// ordered in registers; more are sorted on the stack) and entries beyond the limit are dropped. Without
+/// it (any-hit queries, whose limit never shrinks) no distances are kept, as in Embree's occlusion
+/// traversal, since any hit ends the search wherever it lies: a hit leaf is visited before its interior
+/// siblings, the rest in lane order.
 ///
 /// # Safety
 /// The CPU must support `S`; `nodes` must not be empty and the ray must be valid ([`Ray::is_valid`]).
@@ -116,10 +118,18 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                         stack.push(e);
                     };
                     if !NEAREST_FIRST {
+                        // A hit leaf is visited before the hit interior children: it may end the
+                        // search at once, where a subtree costs node tests before its first leaf.
                         cur = child(mask.trailing_zeros(), f32::NEG_INFINITY);
                         mask &= mask - 1;
                         while mask != 0 {
-                            push(stack, child(mask.trailing_zeros(), f32::NEG_INFINITY));
+                            let e = child(mask.trailing_zeros(), f32::NEG_INFINITY);
+                            if e.count != 0 && cur.count == 0 {
+                                push(stack, cur);
+                                cur = e;
+                            } else {
+                                push(stack, e);
+                            }
                             mask &= mask - 1;
                         }
                         continue;
@@ -143,8 +153,22 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                         cur = near;
                         continue;
                     }
+                    let second = entry(mask.trailing_zeros());
+                    mask &= mask - 1;
+                    let third = entry(mask.trailing_zeros());
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        // Three, ordered in registers; the nearest is visited at once.
+                        let [near, middle, far] = nearest_first([third, second, first]);
+                        push(stack, far);
+                        push(stack, middle);
+                        cur = near;
+                        continue;
+                    }
                     let from = stack.len();
                     push(stack, first);
+                    push(stack, second);
+                    push(stack, third);
                     while mask != 0 {
                         push(stack, entry(mask.trailing_zeros()));
                         mask &= mask - 1;
