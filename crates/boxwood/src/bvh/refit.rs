@@ -38,15 +38,20 @@ impl Bvh {
                 max: boxes[primitive].max.to_array(),
             });
         }
+        self.refit_leaves_with(|_, prim| boxes[prim as usize]);
+        Ok(())
+    }
+
+    /// [`Bvh::refit`] with the box of each primitive given as `leaf_box(slot, prim)` (slot: its place
+    /// in [`Bvh::prim_indices`]), for callers that keep the boxes in another order; unchecked.
+    pub(crate) fn refit_leaves_with(&mut self, leaf_box: impl Fn(usize, u32) -> Aabb + Sync) {
         let prims = std::mem::take(&mut self.prim_indices);
         let nodes = self.nodes_mut();
-        // Leaves first, each on its own and in parallel: they hold all the scattered reads of `boxes`.
+        // Leaves first, each on its own and in parallel: they hold all the scattered reads of the boxes.
         let fit_leaf = |node: &mut Node| {
             if node.is_leaf() {
-                let run = &prims[node.first as usize..(node.first + node.count) as usize];
-                let b = run
-                    .iter()
-                    .fold(Aabb::EMPTY, |b, &p| b.union(&boxes[p as usize]));
+                let slots = node.first as usize..(node.first + node.count) as usize;
+                let b = slots.fold(Aabb::EMPTY, |b, slot| b.union(&leaf_box(slot, prims[slot])));
                 set_bounds(node, &b);
             }
         };
@@ -86,7 +91,6 @@ impl Bvh {
             }
         }
         self.prim_indices = prims;
-        Ok(())
     }
 }
 

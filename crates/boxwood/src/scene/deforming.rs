@@ -1,6 +1,6 @@
 //! Deforming meshes: refit the accelerator while its tree stays good, rebuild it once it has degraded.
 
-use crate::{Aabb, BuildConfig, Error, MeshBvh, SahCost, TriangleMesh};
+use crate::{BuildConfig, Error, MeshBvh, TriangleMesh};
 
 /// How [`DeformingMeshBvh::update`] (and a [`Scene`](super::Scene) geometry's update) follows moved
 /// vertices.
@@ -88,11 +88,11 @@ pub struct DeformingMeshBvh {
 impl DeformingMeshBvh {
     /// Builds the accelerator for the mesh's first pose.
     pub fn new(mesh: &TriangleMesh, config: &BuildConfig) -> Result<Self, Error> {
-        let bvh = MeshBvh::new(mesh, config)?;
+        let (bvh, built_cost) = build(mesh, config)?;
         Ok(Self {
-            built_cost: relative_cost(&bvh, &mesh.triangle_bounds()),
             bvh,
             config: *config,
+            built_cost,
             degradation: 1.0,
         })
     }
@@ -145,17 +145,15 @@ impl DeformingMeshBvh {
 
     /// Rebuilds over `mesh` now (any triangle count).
     pub fn rebuild(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
-        self.bvh = MeshBvh::new(mesh, &self.config)?;
-        self.built_cost = relative_cost(&self.bvh, &mesh.triangle_bounds());
+        (self.bvh, self.built_cost) = build(mesh, &self.config)?;
         self.degradation = 1.0;
         Ok(())
     }
 
     fn refit(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
-        // The triangles' boxes once, for the refit and for the measure.
-        let boxes = mesh.triangle_bounds();
-        self.bvh.refit_with_boxes(mesh, &boxes)?;
-        self.degradation = degradation(self.built_cost, relative_cost(&self.bvh, &boxes));
+        // The refit measures the tree on its way.
+        let cost = self.bvh.refit_measured(mesh)?;
+        self.degradation = degradation(self.built_cost, cost.relative());
         Ok(())
     }
 
@@ -182,26 +180,13 @@ impl DeformingMeshBvh {
     }
 }
 
-/// The tree's SAH cost over the sum of its triangles' box areas (unnormalised SAH, both in half areas):
-/// how much more the tree costs than testing each triangle exactly when a ray enters its own box.
-/// `boxes` are the triangles' boxes. Summed in fixed chunks, so the result does not depend on the
-/// number of threads.
-fn relative_cost(bvh: &MeshBvh, boxes: &[Aabb]) -> f64 {
-    let tree = bvh.bvh();
-    let Some(root) = tree.nodes().first() else {
-        return 0.0;
-    };
-    let tree_cost = tree.sah_cost(&SahCost::default()) * root.bounds().half_area() as f64;
-    let primitive_area: f64 = crate::parallel::map_chunks(boxes, 1 << 14, |chunk| {
-        chunk.iter().map(|b| b.half_area() as f64).sum::<f64>()
-    })
-    .into_iter()
-    .sum();
-    if primitive_area > 0.0 {
-        tree_cost / primitive_area
-    } else {
-        0.0
-    }
+/// The accelerator over `mesh` and its cost relative to its triangles (see [`super::TreeCost`]); the triangles'
+/// boxes computed once, for the build and the measure.
+fn build(mesh: &TriangleMesh, config: &BuildConfig) -> Result<(MeshBvh, f64), Error> {
+    let boxes = mesh.triangle_bounds();
+    let bvh = MeshBvh::from_bvh(mesh, crate::Bvh::build(&boxes, config)?)?;
+    let cost = bvh.cost(&boxes).relative();
+    Ok((bvh, cost))
 }
 
 /// The ratio of SAH costs, 1 when the tree had no cost to begin with (every triangle on one line or point:

@@ -4,6 +4,8 @@ use std::sync::OnceLock;
 
 use glam::Vec3;
 
+use super::canonical::CanonicalTree;
+use super::tree_cost::{area_of, TreeCost};
 use super::Layout;
 use crate::geometry::{intersect_triangle_along, is_degenerate, TriangleHit, WatertightRay};
 use crate::layout::Soa2;
@@ -50,7 +52,8 @@ impl Hit {
 /// ```
 #[derive(Clone, Debug)]
 pub struct MeshBvh {
-    bvh: Bvh,
+    /// The canonical tree; with a wide layout its refit waits for a query that reads it.
+    canonical: CanonicalTree,
     /// The same tree in the layout the queries traverse.
     traversal: Traversal,
     /// For the wide layouts: where the triangle of each canonical slot lives in the blocks
@@ -148,7 +151,7 @@ impl MeshBvh {
         Ok(Self {
             slot_lanes: traversal.slot_lanes(&bvh),
             traversal,
-            bvh,
+            canonical: CanonicalTree::new(bvh),
             point_tree: OnceLock::new(),
         })
     }
@@ -199,38 +202,61 @@ impl MeshBvh {
     /// assert!((hit.t - 6.0).abs() < 1e-5); // the triangle moved from z = 0 to z = 5
     /// ```
     pub fn refit(&mut self, mesh: &TriangleMesh) -> Result<(), Error> {
-        self.refit_with_boxes(mesh, &mesh.triangle_bounds())
+        self.refit_measured(mesh).map(|_| ())
     }
 
-    /// [`MeshBvh::refit`] given the moved triangles' boxes (`boxes[i]` of triangle `i`), for callers
-    /// that need them too.
-    pub(crate) fn refit_with_boxes(
-        &mut self,
-        mesh: &TriangleMesh,
-        boxes: &[Aabb],
-    ) -> Result<(), Error> {
+    /// [`MeshBvh::refit`], returning the cost of the refitted tree the queries traverse (see
+    /// [`MeshBvh::cost`]). The wide layouts refit their own nodes and blocks straight from the mesh and
+    /// leave the canonical tree to be refitted when a query first reads it.
+    pub(crate) fn refit_measured(&mut self, mesh: &TriangleMesh) -> Result<TreeCost, Error> {
         if mesh.triangle_count() != self.triangle_count() {
             return Err(Error::PrimitiveCountMismatch {
                 primitives: self.triangle_count(),
                 triangles: mesh.triangle_count(),
             });
         }
-        self.bvh.refit(boxes)?;
         self.point_tree = OnceLock::new();
         // The shape is unchanged: the wide trees refit in place, the slot index stays.
-        match &mut self.traversal {
+        Ok(match &mut self.traversal {
             Traversal::Bvh2 { soa, triangles } => {
-                *soa = Soa2::from_bvh(&self.bvh);
-                *triangles = triangles_in_order(mesh, &self.bvh);
+                let boxes = mesh.triangle_bounds();
+                let bvh = self.canonical.fresh_mut();
+                bvh.refit(&boxes)?;
+                *soa = Soa2::from_bvh(bvh);
+                *triangles = triangles_in_order(mesh, bvh);
+                TreeCost::of_binary(bvh, &boxes)
             }
-            Traversal::Bvh4(w) => w.refit(mesh),
-            Traversal::Bvh8(w) => w.refit(mesh),
-        }
-        Ok(())
+            Traversal::Bvh4(w) => w.refit(mesh, self.canonical.defer_refit()),
+            Traversal::Bvh8(w) => w.refit(mesh, self.canonical.defer_refit()),
+        })
     }
 
+    /// The SAH cost of the tree the queries traverse (the canonical tree for `Bvh2`, the wide tree
+    /// otherwise) and the area of `boxes`, its triangles' boxes.
+    pub(crate) fn cost(&self, boxes: &[Aabb]) -> TreeCost {
+        match &self.traversal {
+            Traversal::Bvh2 { .. } => TreeCost::of_binary(self.bvh(), boxes),
+            Traversal::Bvh4(w) => TreeCost {
+                tree: w.sah_cost(),
+                triangles: area_of(boxes),
+            },
+            Traversal::Bvh8(w) => TreeCost {
+                tree: w.sah_cost(),
+                triangles: area_of(boxes),
+            },
+        }
+    }
+
+    /// The canonical tree (refitted first if a wide layout's refit left it stale).
     pub fn bvh(&self) -> &Bvh {
-        &self.bvh
+        self.canonical.get(|boxes, slot| {
+            let lane = self.slot_lanes[slot];
+            match &self.traversal {
+                Traversal::Bvh4(w) => w.triangle_box(boxes, lane),
+                Traversal::Bvh8(w) => w.triangle_box(boxes, lane),
+                Traversal::Bvh2 { .. } => unreachable!("Bvh2 refits its canonical tree at once"),
+            }
+        })
     }
 
     /// The corners of the triangle at `slot` of the canonical tree (triangle
@@ -249,7 +275,7 @@ impl MeshBvh {
     pub(super) fn point_tree(&self) -> Option<&PointTree<POINT_TREE_WIDTH>> {
         self.point_tree
             .get_or_init(|| {
-                PointTree::new(&self.bvh, |slot| self.triangle_at_slot(slot))
+                PointTree::new(self.bvh(), |slot| self.triangle_at_slot(slot))
                     .ok()
                     .map(Box::new)
             })
@@ -275,19 +301,19 @@ impl MeshBvh {
                 soa.traverse(ray, |slot, id| visit(id, &triangles[slot as usize]))
             }
             _ => self
-                .bvh
+                .bvh()
                 .traverse(ray, |slot, id| visit(id, &self.triangle_at_slot(slot))),
         }
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.bvh.primitive_count()
+        self.canonical.primitive_count()
     }
 
     /// Bytes of the trees (canonical and traversal layout), the triangle copies and, for the wide
     /// layouts, the slot index of the canonical-tree queries.
     pub fn bytes(&self) -> usize {
-        self.bvh.stats().bytes
+        self.bvh().stats().bytes
             + self.layout_bytes()
             + std::mem::size_of_val(self.slot_lanes.as_slice())
     }

@@ -3,6 +3,7 @@
 
 mod all_hits;
 mod batch;
+mod canonical;
 mod closed_mesh;
 mod custom;
 mod deforming;
@@ -14,6 +15,7 @@ mod layout;
 mod mesh_bvh;
 mod proximity;
 mod tlas;
+mod tree_cost;
 mod two_level;
 
 pub use all_hits::AllHits;
@@ -26,4 +28,5 @@ pub use layout::Layout;
 pub use mesh_bvh::{Hit, MeshBvh};
 pub use proximity::ClosestPoint;
 pub use tlas::SceneHit;
+pub(crate) use tree_cost::TreeCost;
 pub use two_level::{CommitReport, Scene, SceneStats};

@@ -22,9 +22,9 @@ use crate::parallel::join;
 use crate::{Bvh, TriangleMesh};
 
 /// SAH weight of one wide-node test.
-const NODE_COST: f32 = 1.0;
+pub(super) const NODE_COST: f32 = 1.0;
 /// SAH weight of one block test (`P` triangles at once).
-const BLOCK_COST: f32 = 1.0;
+pub(super) const BLOCK_COST: f32 = 1.0;
 /// Interior binary subtrees become leaves only up to this many blocks; binary leaves always stay leaves.
 const MAX_LEAF_BLOCKS: usize = 2;
 /// Binary (plan) or wide (fill) levels near the root that split their subtrees into parallel tasks;

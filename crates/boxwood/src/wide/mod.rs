@@ -40,5 +40,6 @@ pub use node::WideNode;
 pub use packet::TriPacket;
 pub(crate) use point_tree::PointTree;
 pub use ray_packet::PACKET_SIZE;
+pub(crate) use refit::RefitBoxes;
 pub use simd::{SimdPath, SIMD_ENV};
 pub use tree::{Bvh4, Bvh8, WideBvh};
