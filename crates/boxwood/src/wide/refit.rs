@@ -10,7 +10,7 @@
 //! triangles' corners asked for ahead, since the triangles lie in tree order, scattered over the mesh),
 //! then the nodes bottom-up, the subtrees below the root's children each a task of their own.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use super::collapse::{BLOCK_COST, NODE_COST};
 use super::node::WideNode;
@@ -246,9 +246,12 @@ fn refit_node<const W: usize>(
     for lane in 0..W {
         let (child, count) = (node.child[lane] as usize, node.count[lane] as usize);
         let b = if count > 0 {
-            blocks[child..child + count]
+            let (lo, hi) = blocks[child..child + count]
                 .iter()
-                .fold(Aabb::EMPTY, |b, p| b.union(p))
+                .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), b| {
+                    (lo.min(b.min.into()), hi.max(b.max.into()))
+                });
+            Aabb::new(lo.into(), hi.into())
         } else if child != 0 {
             node_bounds(&after[child - base])
         } else {
@@ -317,45 +320,52 @@ fn repack<const P: usize>(
     area: &mut f64,
 ) -> Aabb {
     let mut tris = [(NO_PRIM, [Vec3::ZERO; 3]); P];
-    let mut triangle_boxes = [Aabb::EMPTY; P];
+    let mut triangle_boxes = [(Vec3A::ZERO, Vec3A::ZERO); P];
     let n = packet.len();
-    let mut bounds = Aabb::EMPTY;
+    let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
     for ((slot, b), &p) in tris
         .iter_mut()
         .zip(&mut triangle_boxes)
         .zip(&packet.prims[..n])
     {
         let corners = mesh.triangle(p as usize);
-        *b = Aabb::from_points(corners);
-        *area += b.half_area() as f64;
-        bounds = bounds.union(b);
+        // In vector registers: the same minima and maxima as `Aabb::from_points` (the corners are
+        // finite), and the same half area as `Aabb::half_area`, operation for operation.
+        let [a, b3, c] = corners.map(Vec3A::from);
+        *b = (a.min(b3).min(c), a.max(b3).max(c));
+        let e = b.1 - b.0;
+        *area += (e.x * e.y + e.y * e.z + e.z * e.x) as f64;
+        (lo, hi) = (lo.min(b.0), hi.max(b.1));
         *slot = (p, corners);
     }
     *packet = TriPacket::pack(&tris[..n]);
     for lane in 0..n {
         // The mesh's corners are finite, so NaN marks a triangle the block stores as degenerate.
         if packet.corners[0][0][lane].is_nan() {
-            let b = &triangle_boxes[lane];
-            degenerate[lane] = [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z];
+            let (min, max) = triangle_boxes[lane];
+            degenerate[lane] = [min.x, min.y, min.z, max.x, max.y, max.z];
         }
     }
-    bounds
+    Aabb::new(lo.into(), hi.into())
 }
 
 /// The union of a node's lanes.
 fn node_bounds<const W: usize>(node: &WideNode<W>) -> Aabb {
-    let mut b = Aabb::EMPTY;
-    for axis in 0..3 {
-        b.min[axis] = node.bounds[axis]
-            .iter()
-            .copied()
-            .fold(f32::INFINITY, f32::min);
-        b.max[axis] = node.bounds[axis + 3]
-            .iter()
-            .copied()
-            .fold(f32::NEG_INFINITY, f32::max);
-    }
-    b
+    // Comparisons rather than `f32::min`, which also orders NaN (there is none here): one vector
+    // instruction per row.
+    let row_min = |r: &[f32; W]| {
+        r.iter()
+            .fold(f32::INFINITY, |m, &x| if x < m { x } else { m })
+    };
+    let row_max = |r: &[f32; W]| {
+        r.iter()
+            .fold(f32::NEG_INFINITY, |m, &x| if x > m { x } else { m })
+    };
+    let [x0, y0, z0, x1, y1, z1] = &node.bounds;
+    Aabb::new(
+        Vec3::new(row_min(x0), row_min(y0), row_min(z0)),
+        Vec3::new(row_max(x1), row_max(y1), row_max(z1)),
+    )
 }
 
 /// What a node's lanes add to the SAH cost: each child node's test, each leaf's blocks.
@@ -369,7 +379,10 @@ fn node_cost<const W: usize>(node: &WideNode<W>) -> f64 {
         } else {
             return sum;
         };
-        sum + node.lane_bounds(lane).half_area() as f64 * weight as f64
+        // A child's box is never empty: its extent is plain `max - min`, as in `Aabb::half_area`.
+        let e = |axis: usize| node.bounds[axis + 3][lane] - node.bounds[axis][lane];
+        let (x, y, z) = (e(0), e(1), e(2));
+        sum + (x * y + y * z + z * x) as f64 * weight as f64
     })
 }
 
