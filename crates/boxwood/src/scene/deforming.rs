@@ -175,6 +175,10 @@ impl DeformingMeshBvh {
     /// perfectly, and it sees the slow drift of many small steps. Where the triangles themselves
     /// stretch across the mesh, their own boxes grow with the tree's and the measure stays low:
     /// no rebuild could separate them either.
+    ///
+    /// The tree measured is the one the queries traverse: for the wide layouts (the default) the wide
+    /// tree, with the weights its collapse chooses leaves by (a node test per interior node, a block test
+    /// per block of four triangles), measured by the refit on its way; for `Bvh2` the binary tree.
     pub fn degradation(&self) -> f64 {
         self.degradation
     }
