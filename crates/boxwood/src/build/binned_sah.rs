@@ -92,6 +92,8 @@ impl Default for Bins {
 #[derive(Clone, Copy)]
 struct BinMap {
     origin: Vec3A,
+    /// The centroid range's maximum (`origin` is its minimum).
+    max: Vec3A,
     scale: Vec3A,
     last: f32,
     count: usize,
@@ -105,6 +107,7 @@ impl BinMap {
     fn new(bounds: &RunBounds, extent: Vec3A, count: usize) -> Self {
         BinMap {
             origin: bounds.centroid_min,
+            max: bounds.centroid_max,
             // Slightly fewer than `count` bins' worth so the maximum centroid falls in the last bin.
             scale: Vec3A::splat(count as f32 * (1.0 - 1e-6)) / extent,
             last: (count - 1) as f32,
@@ -151,11 +154,36 @@ impl SplitPlane {
     /// operand), so it is left out. The split axis has a positive extent, so no NaN arises.
     #[inline(always)]
     fn goes_left(&self, p: &PrimRef) -> bool {
-        let c: &[f32; 3] = p.centroid.as_ref();
-        let shifted = (c[self.axis] - self.origin) * self.scale - 0.5;
+        self.left_of(p.centroid[self.axis])
+    }
+
+    #[inline(always)]
+    fn left_of(&self, c: f32) -> bool {
+        let shifted = (c - self.origin) * self.scale - 0.5;
         shifted + ROUNDING_MAGIC < self.threshold
     }
+
+    /// The least coordinate in `[lo, hi]` (the node's centroid range) that is not left: every step of
+    /// [`SplitPlane::left_of`] is a monotonic float operation, so a centroid is left exactly when it
+    /// is below this. Found from the plane's own position an ulp at a time (a few steps); it pays
+    /// for itself over a long run, where one comparison per primitive replaces four operations.
+    fn first_right(&self, lo: f32, hi: f32) -> f32 {
+        let boundary = self.threshold - ROUNDING_MAGIC;
+        let mut first = (self.origin + boundary / self.scale).max(lo).min(hi);
+        // `hi` is in the last bin, at or right of the boundary, and `lo` in the first, left of it:
+        // both loops stop inside the range.
+        while self.left_of(first) && first < hi {
+            first = first.next_up();
+        }
+        while first > lo && !self.left_of(first.next_down()) {
+            first = first.next_down();
+        }
+        first
+    }
 }
+
+/// Runs at least this long are split by comparing centroids with [`SplitPlane::first_right`].
+const POSITION_TEST_MIN: usize = 64;
 
 pub(crate) struct BinnedSah {
     bins: usize,
@@ -225,7 +253,17 @@ impl BinnedSplit {
     /// The same split written from `src` into `dst`, without branches ([`partition_into`]).
     pub fn partition_into(&self, src: &[PrimRef], dst: &mut [PrimRef]) -> Option<Partition> {
         let plane = self.map.plane(self.axis, self.boundary);
+        if src.len() >= POSITION_TEST_MIN {
+            let (axis, first_right) = self.first_right(&plane);
+            return partition_into(src, dst, |p| p.centroid[axis] < first_right);
+        }
         partition_into(src, dst, |p| plane.goes_left(p))
+    }
+
+    /// The split axis and [`SplitPlane::first_right`] over the node's centroid range.
+    fn first_right(&self, plane: &SplitPlane) -> (usize, f32) {
+        let (lo, hi) = (self.map.origin[self.axis], self.map.max[self.axis]);
+        (self.axis, plane.first_right(lo, hi))
     }
 
     /// The same split of a long run by all threads, in chunks of `chunk`, ending in `prims`
@@ -236,8 +274,8 @@ impl BinnedSplit {
         spare: &mut [PrimRef],
         chunk: usize,
     ) -> Option<Partition> {
-        let plane = self.map.plane(self.axis, self.boundary);
-        partition_in_chunks(prims, spare, chunk, |p| plane.goes_left(p))
+        let (axis, first_right) = self.first_right(&self.map.plane(self.axis, self.boundary));
+        partition_in_chunks(prims, spare, chunk, |p| p.centroid[axis] < first_right)
     }
 }
 
@@ -432,6 +470,49 @@ impl SplitRule for BinnedSah {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::TestRng;
+
+    #[test]
+    fn the_first_right_position_agrees_with_the_bins() {
+        let mut rng = TestRng(7);
+        // Ranges near zero, far from it (a few ulps wide) and tiny ones, with every boundary.
+        for (offset, width) in [
+            (0.0, 1.0),
+            (-3.0, 5.0),
+            (1e7, 3.0),
+            (-2e6, 1.0),
+            (1e-30, 1e-35),
+        ] {
+            for count in [2, 3, 7, 16, 32] {
+                let lo = offset + width * rng.signed().abs() * 0.1;
+                let hi = lo + width;
+                assert!(hi > lo, "a split axis has a positive extent");
+                let mut bounds = RunBounds::EMPTY;
+                bounds.centroid_min = Vec3A::splat(lo);
+                bounds.centroid_max = Vec3A::splat(hi);
+                let extent = bounds.centroid_max - bounds.centroid_min;
+                let map = BinMap::new(&bounds, extent, count);
+                for boundary in 1..count {
+                    let plane = map.plane(0, boundary);
+                    let first = plane.first_right(lo, hi);
+                    assert!(!plane.left_of(first), "{lo} {hi} {count} {boundary}");
+                    assert!(plane.left_of(first.next_down()) || first == lo);
+                    // Random centroids, and the ulps around the position.
+                    let mut c = first.next_down().next_down();
+                    for k in 0..200 {
+                        let c_k = if k < 5 {
+                            c = c.next_up();
+                            c
+                        } else {
+                            lo + (hi - lo) * rng.signed().abs()
+                        };
+                        let bin = map.bins(Vec3A::splat(c_k))[0];
+                        assert_eq!(c_k < first, bin < boundary, "{c_k} in {lo}..{hi}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn axes_spread_less_than_the_fraction_are_left_out() {
