@@ -291,11 +291,13 @@ fn one_thousand_instances_cost_one_blas_and_a_leaf_each() {
     one.commit().unwrap();
     let mut many = Scene::new();
     let g = many.add_mesh(&mesh, &BuildConfig::default()).unwrap();
-    for i in 0..1000 {
-        let at = Vec3::new((i % 10) as f32, (i / 10 % 10) as f32, (i / 100) as f32) * 3.0;
-        many.add_instance(Instance::new(g, Affine3A::from_translation(at)).unwrap())
-            .unwrap();
-    }
+    let ids: Vec<InstanceId> = (0..1000)
+        .map(|i| {
+            let at = Vec3::new((i % 10) as f32, (i / 10 % 10) as f32, (i / 100) as f32) * 3.0;
+            many.add_instance(Instance::new(g, Affine3A::from_translation(at)).unwrap())
+                .unwrap()
+        })
+        .collect();
     many.commit().unwrap();
     let (a, b) = (one.stats(), many.stats());
     assert_eq!(
@@ -306,6 +308,14 @@ fn one_thousand_instances_cost_one_blas_and_a_leaf_each() {
     // The TLAS grows by a node pair and one instance record per instance, nothing per triangle.
     let per_instance = (b.tlas_bytes - a.tlas_bytes) as f64 / 999.0;
     assert!(per_instance < 200.0, "{per_instance} bytes per instance");
+    // The builder keeps two 48-byte records and a 64-byte staged entry per instance from the first
+    // commit on, so that the next allocates nothing.
+    assert!(b.tlas_build_bytes >= (2 * 48 + 64) * 1000);
+    let room = b.tlas_build_bytes;
+    many.set_transform(ids[0], Affine3A::from_translation(-Vec3::ONE))
+        .unwrap();
+    many.commit().unwrap();
+    assert_eq!(many.stats().tlas_build_bytes, room);
     assert!(
         b.bytes() * 100 < a.blas_bytes * 1000,
         "far below 1000 copies"

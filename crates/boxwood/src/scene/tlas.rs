@@ -124,6 +124,10 @@ impl Tlas {
             self.bvh.map_prim_indices(|i| refs[i as usize].id);
         }
         std::mem::swap(&mut self.entries, &mut self.staged_entries);
+        // Room for the next commit's entries now, so that it allocates nothing (and the stats say so).
+        let n = self.entries.len();
+        self.staged_entries
+            .reserve(n.saturating_sub(self.staged_entries.len()));
         Ok(())
     }
 
