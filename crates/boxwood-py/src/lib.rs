@@ -1,7 +1,8 @@
 //! The `boxwood._boxwood` extension module behind the Python package `boxwood` (see `docs/PYTHON.md`).
 //!
 //! One file per Python class or concern: `mesh.rs` (`Mesh`, `load`), `mesh_bvh.rs` (`MeshBVH`: build,
-//! stats, bytes, pickling, and the method table), `rays.rs` (ray queries and their result classes),
+//! stats, bytes, pickling, and the method table), `rays.rs` (ray queries and their result classes), `ray_arrays.rs` (their
+//! rays, read in place),
 //! `contains.rs` (inside tests), `proximity.rs` (closest points, signed distance), `overlap.rs` (boxes,
 //! spheres, triangle pairs), `broad_phase.rs` (`BroadPhase`), `scene.rs` (`Scene`); `arrays.rs` reads numpy input, `threads.rs` runs work without the GIL
 //! on a pool of the requested size, `errors.rs` maps Rust errors to Python exceptions.
@@ -14,6 +15,7 @@ mod mesh;
 mod mesh_bvh;
 mod overlap;
 mod proximity;
+mod ray_arrays;
 mod rays;
 mod scene;
 mod threads;

@@ -14,6 +14,7 @@ use pyo3::types::{PyBytes, PyDict, PyTuple, PyType};
 use crate::mesh::PyMesh;
 use crate::overlap::Overlaps;
 use crate::proximity::ClosestPoints;
+use crate::ray_arrays::RayArrays;
 use crate::rays::{AllRayHits, RayHits};
 use crate::{arrays, contains, errors, overlap, proximity, rays, threads};
 
@@ -175,8 +176,8 @@ impl PyMeshBvh {
         t_max: f64,
         num_threads: Option<i64>,
     ) -> PyResult<RayHits> {
-        let rays = rays::rays(origins, directions, t_min, t_max)?;
-        rays::intersect(py, &self.bvh, &self.mesh, rays, num_threads)
+        let rays = RayArrays::new(origins, directions, t_min, t_max)?;
+        rays::intersect(py, &self.bvh, &self.mesh, rays.source(), num_threads)
     }
 
     /// True for each ray that hits anything with `t_min < t < t_max`; bool `(n,)`.
@@ -190,8 +191,8 @@ impl PyMeshBvh {
         t_max: f64,
         num_threads: Option<i64>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let rays = rays::rays(origins, directions, t_min, t_max)?;
-        rays::occluded(py, &self.bvh, rays, num_threads)
+        let rays = RayArrays::new(origins, directions, t_min, t_max)?;
+        rays::occluded(py, &self.bvh, rays.source(), num_threads)
     }
 
     /// Every hit of each ray with `t_min < t < t_max`, sorted by `t`, in CSR form. Returns `AllRayHits`.
@@ -205,8 +206,8 @@ impl PyMeshBvh {
         t_max: f64,
         num_threads: Option<i64>,
     ) -> PyResult<AllRayHits> {
-        let rays = rays::rays(origins, directions, t_min, t_max)?;
-        rays::intersect_all(py, &self.bvh, &self.mesh, rays, num_threads)
+        let rays = RayArrays::new(origins, directions, t_min, t_max)?;
+        rays::intersect_all(py, &self.bvh, &self.mesh, rays.source(), num_threads)
     }
 
     /// True for each point inside the (closed) mesh; bool `(n,)`. Ray parity: three rays in fixed

@@ -1,48 +1,39 @@
 //! Ray queries from numpy arrays: closest hit, any hit, every hit, and their result classes.
 
-use boxwood::{Hit, MeshBvh, Ray, TriangleMesh};
+use boxwood::{Hit, MeshBvh, TriangleMesh};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
 use crate::arrays::{column, rows_of};
-use crate::{arrays, errors, threads};
-
-/// The rays of a call: origins and directions `(n, 3)`, one `[t_min, t_max]` for all.
-pub fn rays(
-    origins: &Bound<'_, PyAny>,
-    directions: &Bound<'_, PyAny>,
-    t_min: f64,
-    t_max: f64,
-) -> PyResult<Vec<Ray>> {
-    let origins = arrays::vec3s(origins, "origins")?;
-    let directions = arrays::vec3s(directions, "directions")?;
-    if origins.len() != directions.len() {
-        return Err(errors::value(format!(
-            "origins and directions must have the same shape (n, 3), got {} and {} rows",
-            origins.len(),
-            directions.len()
-        )));
-    }
-    let (t_min, t_max) = (
-        arrays::limit(t_min, "t_min")?,
-        arrays::limit(t_max, "t_max")?,
-    );
-    if t_min > t_max {
-        return Err(errors::value(format!(
-            "t_min ({t_min}) must not exceed t_max ({t_max})"
-        )));
-    }
-    Ok(origins
-        .iter()
-        .zip(&directions)
-        .map(|(&o, &d)| Ray::with_range(o, d, t_min, t_max))
-        .collect())
-}
+use crate::ray_arrays::RaySource;
+use crate::{arrays, threads};
 
 /// The unit geometric normal of a mesh triangle, following its winding `(v1 - v0) x (v2 - v0)`.
 fn normal(mesh: &TriangleMesh, prim: u32) -> [f32; 3] {
     let [a, b, c] = mesh.triangle(prim as usize);
     (b - a).cross(c - a).normalize_or_zero().to_array()
+}
+
+/// One row of the hit columns.
+pub struct HitRow {
+    pub t: f32,
+    pub prim: u32,
+    pub u: f32,
+    pub v: f32,
+    pub normal: [f32; 3],
+}
+
+impl HitRow {
+    /// A hit of a mesh triangle, with its normal.
+    fn of_mesh(mesh: &TriangleMesh, h: &Hit) -> Self {
+        Self {
+            t: h.t,
+            prim: h.prim,
+            u: h.u,
+            v: h.v,
+            normal: normal(mesh, h.prim),
+        }
+    }
 }
 
 /// Per-hit arrays, in the order of the hits.
@@ -54,40 +45,49 @@ pub struct HitColumns {
     normal: Vec<f32>,
 }
 
+/// The rows each task of [`HitColumns::fill`] writes.
+const FILL_CHUNK: usize = 4096;
+
 impl HitColumns {
-    pub fn with_capacity(n: usize) -> Self {
-        Self {
-            t: Vec::with_capacity(n),
-            prim: Vec::with_capacity(n),
-            u: Vec::with_capacity(n),
-            v: Vec::with_capacity(n),
-            normal: Vec::with_capacity(3 * n),
-        }
-    }
-
-    /// A hit of a mesh triangle, or a miss.
-    fn push(&mut self, mesh: &TriangleMesh, hit: Option<&Hit>) {
-        match hit {
-            Some(h) => self.push_hit(h.t, h.prim, h.u, h.v, normal(mesh, h.prim)),
-            None => self.push_miss(),
-        }
-    }
-
-    pub fn push_hit(&mut self, t: f32, prim: u32, u: f32, v: f32, normal: [f32; 3]) {
-        self.push_row(t, i64::from(prim), u, v, normal);
-    }
-
-    /// A miss: t = inf, prim = -1, u = v = 0, normal = 0.
-    pub fn push_miss(&mut self) {
-        self.push_row(f32::INFINITY, -1, 0.0, 0.0, [0.0; 3]);
-    }
-
-    fn push_row(&mut self, t: f32, prim: i64, u: f32, v: f32, normal: [f32; 3]) {
-        self.t.push(t);
-        self.prim.push(prim);
-        self.u.push(u);
-        self.v.push(v);
-        self.normal.extend(normal);
+    /// Row `i` from `row(i)` for every `i < n` (`None`: a miss, `t = inf`, `prim = -1`, `u = v = 0`,
+    /// zero normal), in parallel chunks on the current pool: the queries run in `row`, and each
+    /// hit's normal is read there too, while its triangle is still in cache.
+    pub fn fill(n: usize, row: impl Fn(usize) -> Option<HitRow> + Sync) -> Self {
+        use rayon::prelude::*;
+        let mut columns = Self {
+            t: vec![0.0; n],
+            prim: vec![0; n],
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+            normal: vec![0.0; 3 * n],
+        };
+        let chunks: Vec<_> = columns
+            .t
+            .chunks_mut(FILL_CHUNK)
+            .zip(columns.prim.chunks_mut(FILL_CHUNK))
+            .zip(columns.u.chunks_mut(FILL_CHUNK))
+            .zip(columns.v.chunks_mut(FILL_CHUNK))
+            .zip(columns.normal.chunks_mut(3 * FILL_CHUNK))
+            .collect();
+        chunks
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(k, ((((t, prim), u), v), normal))| {
+                for j in 0..t.len() {
+                    match row(k * FILL_CHUNK + j) {
+                        Some(h) => {
+                            t[j] = h.t;
+                            prim[j] = i64::from(h.prim);
+                            u[j] = h.u;
+                            v[j] = h.v;
+                            normal[3 * j..3 * j + 3].copy_from_slice(&h.normal);
+                        }
+                        // u, v and the normal stay zero.
+                        None => (t[j], prim[j]) = (f32::INFINITY, -1),
+                    }
+                }
+            });
+        columns
     }
 }
 
@@ -185,17 +185,14 @@ pub fn intersect(
     py: Python<'_>,
     bvh: &MeshBvh,
     mesh: &TriangleMesh,
-    rays: Vec<Ray>,
+    rays: RaySource<'_>,
     num_threads: Option<i64>,
 ) -> PyResult<RayHits> {
     let columns = threads::detached(py, num_threads, || {
-        let mut hits = vec![None; rays.len()];
-        bvh.intersect_batch(&rays, &mut hits);
-        let mut columns = HitColumns::with_capacity(rays.len());
-        for hit in &hits {
-            columns.push(mesh, hit.as_ref());
-        }
-        columns
+        HitColumns::fill(rays.len(), |i| {
+            bvh.intersect(&rays.ray(i))
+                .map(|h| HitRow::of_mesh(mesh, &h))
+        })
     })?;
     RayHits::new(py, columns)
 }
@@ -203,13 +200,16 @@ pub fn intersect(
 pub fn occluded<'py>(
     py: Python<'py>,
     bvh: &MeshBvh,
-    rays: Vec<Ray>,
+    rays: RaySource<'_>,
     num_threads: Option<i64>,
 ) -> PyResult<Bound<'py, PyArray1<bool>>> {
     let blocked = threads::detached(py, num_threads, || {
-        let mut blocked = vec![false; rays.len()];
-        bvh.occluded_batch(&rays, &mut blocked);
-        blocked
+        use rayon::prelude::*;
+        (0..rays.len())
+            .into_par_iter()
+            .with_min_len(FILL_CHUNK)
+            .map(|i| bvh.occluded(&rays.ray(i)))
+            .collect()
     })?;
     Ok(PyArray1::from_vec(py, blocked))
 }
@@ -218,15 +218,14 @@ pub fn intersect_all(
     py: Python<'_>,
     bvh: &MeshBvh,
     mesh: &TriangleMesh,
-    rays: Vec<Ray>,
+    rays: RaySource<'_>,
     num_threads: Option<i64>,
 ) -> PyResult<AllRayHits> {
     let (offsets, ray, columns) = threads::detached(py, num_threads, || {
-        let all = bvh.intersect_all_batch(&rays);
-        let mut columns = HitColumns::with_capacity(all.hits.len());
-        for hit in &all.hits {
-            columns.push(mesh, Some(hit));
-        }
+        let all = bvh.intersect_all_batch(&rays.to_rays());
+        let columns = HitColumns::fill(all.hits.len(), |i| {
+            Some(HitRow::of_mesh(mesh, &all.hits[i]))
+        });
         let ray: Vec<i64> = (0..all.ray_count())
             .flat_map(|i| std::iter::repeat_n(i as i64, all.of_ray(i).len()))
             .collect();

@@ -12,8 +12,9 @@ use pyo3::types::{IntoPyDict, PyDict};
 
 use crate::arrays::column;
 use crate::mesh_bvh::{build_config, mesh_of};
-use crate::rays::{HitColumns, RayHits};
-use crate::{arrays, errors, rays, threads};
+use crate::ray_arrays::{RayArrays, RaySource};
+use crate::rays::{HitColumns, HitRow, RayHits};
+use crate::{arrays, errors, threads};
 
 /// The Rust scene and the handles it gave out, by the numbers Python sees.
 struct State {
@@ -114,20 +115,26 @@ fn by_mask<T: Send + Clone>(
 impl PyScene {
     /// `run` over the rays, grouped by mask (`mask`: one for all or one per ray), without the GIL, on
     /// `num_threads` threads; the results in ray order.
-    fn batch<T: Send + Clone>(
+    /// `run` over the rays grouped by mask, then `finish` over the results, both without the GIL on
+    /// the pool of the requested size.
+    #[allow(clippy::too_many_arguments)] // the call's parts, each needed
+    fn batch<T: Send + Clone, R: Send>(
         &self,
         py: Python<'_>,
-        rays: &[boxwood::Ray],
+        rays: RaySource<'_>,
         mask: Option<&Bound<'_, PyAny>>,
         num_threads: Option<i64>,
         miss: T,
         run: impl Fn(&boxwood::scene::Scene, &[boxwood::Ray], u32, &mut [T]) + Send + Sync,
-    ) -> PyResult<Vec<T>> {
+        finish: impl FnOnce(Vec<T>) -> R + Send,
+    ) -> PyResult<R> {
         let masks = arrays::u32_values(mask, "mask", rays.len(), u32::MAX)?;
         let state = &self.state;
         threads::detached(py, num_threads, || {
             let s = read(state);
-            by_mask(rays, &masks, miss, |r, m, out| run(&s.scene, r, m, out))
+            finish(by_mask(&rays.to_rays(), &masks, miss, |r, m, out| {
+                run(&s.scene, r, m, out)
+            }))
         })
     }
 
@@ -366,33 +373,33 @@ impl PyScene {
         mask: Option<&Bound<'_, PyAny>>,
         num_threads: Option<i64>,
     ) -> PyResult<Py<SceneHits>> {
-        let rays = rays::rays(origins, directions, t_min, t_max)?;
-        let hits: Vec<Option<SceneHit>> =
-            self.batch(py, &rays, mask, num_threads, None, |scene, r, m, out| {
-                scene.intersect_batch(r, m, out)
-            })?;
-        let mut columns = HitColumns::with_capacity(hits.len());
-        let (mut instance, mut user_id, mut geometry) = (
-            Vec::with_capacity(hits.len()),
-            Vec::with_capacity(hits.len()),
-            Vec::with_capacity(hits.len()),
-        );
-        for hit in &hits {
-            match hit {
-                Some(h) => {
-                    columns.push_hit(h.t, h.prim, h.u, h.v, h.normal.to_array());
-                    instance.push(i64::from(h.instance.index()));
-                    user_id.push(i64::from(h.user_id));
-                    geometry.push(i64::from(h.geometry.index()));
-                }
-                None => {
-                    columns.push_miss();
-                    instance.push(-1);
-                    user_id.push(-1);
-                    geometry.push(-1);
-                }
-            }
-        }
+        let rays = RayArrays::new(origins, directions, t_min, t_max)?;
+        let (columns, (instance, user_id, geometry)) = self.batch(
+            py,
+            rays.source(),
+            mask,
+            num_threads,
+            None,
+            |scene, r, m, out| scene.intersect_batch(r, m, out),
+            |hits: Vec<Option<SceneHit>>| {
+                let columns = HitColumns::fill(hits.len(), |i| {
+                    hits[i].as_ref().map(|h| HitRow {
+                        t: h.t,
+                        prim: h.prim,
+                        u: h.u,
+                        v: h.v,
+                        normal: h.normal.to_array(),
+                    })
+                });
+                let ids = |id: fn(&SceneHit) -> i64| -> Vec<i64> {
+                    hits.iter().map(|h| h.as_ref().map_or(-1, id)).collect()
+                };
+                let instance = ids(|h| i64::from(h.instance.index()));
+                let user_id = ids(|h| i64::from(h.user_id));
+                let geometry = ids(|h| i64::from(h.geometry.index()));
+                (columns, (instance, user_id, geometry))
+            },
+        )?;
         let hits = PyClassInitializer::from(RayHits::new(py, columns)?).add_subclass(SceneHits {
             instance: column(py, instance),
             user_id: column(py, user_id),
@@ -415,10 +422,16 @@ impl PyScene {
         mask: Option<&Bound<'py, PyAny>>,
         num_threads: Option<i64>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let rays = rays::rays(origins, directions, t_min, t_max)?;
-        let blocked = self.batch(py, &rays, mask, num_threads, false, |scene, r, m, out| {
-            scene.occluded_batch(r, m, out)
-        })?;
+        let rays = RayArrays::new(origins, directions, t_min, t_max)?;
+        let blocked = self.batch(
+            py,
+            rays.source(),
+            mask,
+            num_threads,
+            false,
+            |scene, r, m, out| scene.occluded_batch(r, m, out),
+            |blocked| blocked,
+        )?;
         Ok(PyArray1::from_vec(py, blocked))
     }
 

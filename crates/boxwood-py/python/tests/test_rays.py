@@ -95,19 +95,47 @@ def test_ray_through_a_closed_sphere_hits_it_twice():
 def test_dtypes_and_layouts_give_the_same_answers(scene):
     vertices, faces, origins, directions = scene
     bvh = boxwood.MeshBVH(boxwood.Mesh(vertices, faces))
-    reference = bvh.intersect(origins.astype(np.float32), directions.astype(np.float32))
+    o32, d32 = origins.astype(np.float32), directions.astype(np.float32)
+    reference = bvh.intersect(o32, d32)
+    reference_blocked = bvh.occluded(o32, d32)
+    reference_all = bvh.intersect_all(o32, d32)
     wide_o = np.zeros((len(origins), 6), np.float32)
     wide_o[:, 1::2] = origins
+    frozen_o, frozen_d = o32.copy(), d32.copy()
+    frozen_o.flags.writeable = frozen_d.flags.writeable = False
     variants = [
         (origins, directions),  # float64
         (np.asfortranarray(origins), np.asfortranarray(directions)),
+        # float32 but column-major: read in place only when C-ordered
+        (np.asfortranarray(o32), np.asfortranarray(d32)),
         (wide_o[:, 1::2], directions[::1]),  # strided
+        (frozen_o, frozen_d),  # read-only float32, read in place
         (origins.tolist(), directions.tolist()),
     ]
     for o, d in variants:
         got = bvh.intersect(o, d)
-        np.testing.assert_array_equal(got.t, reference.t)
-        np.testing.assert_array_equal(got.prim, reference.prim)
+        for name in ("t", "prim", "u", "v", "normal"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(reference, name), err_msg=name)
+        np.testing.assert_array_equal(bvh.occluded(o, d), reference_blocked)
+        every = bvh.intersect_all(o, d)
+        np.testing.assert_array_equal(every.offsets, reference_all.offsets)
+        np.testing.assert_array_equal(every.prim, reference_all.prim)
+
+
+def test_results_are_copies_of_nothing_the_caller_owns(scene):
+    # The rays are read in place; the results must not alias them, and changing the rays afterwards
+    # must not change the results.
+    vertices, faces, origins, directions = scene
+    bvh = boxwood.MeshBVH(boxwood.Mesh(vertices, faces))
+    o32, d32 = origins.astype(np.float32), directions.astype(np.float32)
+    hits = bvh.intersect(o32, d32)
+    t, normal = hits.t.copy(), hits.normal.copy()
+    o32[:] = np.nan
+    d32[:] = 0.0
+    np.testing.assert_array_equal(hits.t, t)
+    np.testing.assert_array_equal(hits.normal, normal)
+    assert not np.shares_memory(hits.t, o32) and not np.shares_memory(hits.normal, d32)
+    assert (bvh.intersect(o32, d32).prim == -1).all()
 
 
 def test_empty_inputs(scene):
