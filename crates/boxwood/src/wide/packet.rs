@@ -35,15 +35,24 @@ impl<const P: usize> TriPacket<P> {
         };
         for (lane, &(prim, tri)) in tris.iter().enumerate() {
             packet.prims[lane] = prim;
-            if !is_degenerate(tri) {
-                for (corner, v) in tri.iter().enumerate() {
-                    for axis in 0..3 {
-                        packet.corners[corner][axis][lane] = v[axis];
-                    }
-                }
-            }
+            packet.set_corners(lane, tri);
         }
         packet
+    }
+
+    /// Stores the corners of the triangle in `lane`, NaN if it is degenerate.
+    #[inline]
+    pub(crate) fn set_corners(&mut self, lane: usize, tri: [Vec3; 3]) {
+        let tri = if is_degenerate(tri) {
+            [Vec3::NAN; 3]
+        } else {
+            tri
+        };
+        for (corner, v) in tri.iter().enumerate() {
+            for axis in 0..3 {
+                self.corners[corner][axis][lane] = v[axis];
+            }
+        }
     }
 
     /// The corners of the triangle in `lane` (NaN for a degenerate one, as packed).

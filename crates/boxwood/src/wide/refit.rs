@@ -14,7 +14,7 @@ use glam::{Vec3, Vec3A};
 
 use super::collapse::{BLOCK_COST, NODE_COST};
 use super::node::WideNode;
-use super::packet::{TriPacket, NO_PRIM};
+use super::packet::TriPacket;
 use super::tree::WideBvh;
 use crate::parallel::join;
 use crate::prefetch::prefetch;
@@ -28,8 +28,8 @@ const BLOCKS_PER_TASK: usize = 1 << 10;
 /// Subtrees of fewer nodes are refitted by one task; larger ones split into one task per child.
 const MIN_PARALLEL_NODES: usize = 1 << 10;
 
-/// Blocks ahead of the one repacked next whose triangles' corners, and twice as far ahead whose
-/// triangles' vertex indices, are asked for.
+/// Blocks ahead of the one repacked next whose triangles' corners, twice as far ahead whose triangles'
+/// vertex indices, and four times as far ahead which blocks themselves, are asked for.
 const PREFETCH_BLOCKS: usize = 8;
 
 /// What a refit writes besides the tree, kept from frame to frame so that it allocates nothing.
@@ -290,9 +290,12 @@ fn repack_run<const P: usize>(
 }
 
 /// Asks for what repacking `packets[i + PREFETCH_BLOCKS]` and `packets[i + 2 * PREFETCH_BLOCKS]` will
-/// read (the indices of the nearer block were asked for that many blocks ago, so reading them is cheap).
+/// read (the indices of the nearer block were asked for that many blocks ago, so reading them is cheap),
+/// and for the block `4 * PREFETCH_BLOCKS` ahead itself: the stream of blocks stalled on reading the
+/// triangle numbers of the farther one (15 % of a one-thread refit of dragon) before it was asked for.
 fn prefetch_ahead<const P: usize>(packets: &[TriPacket<P>], i: usize, mesh: &TriangleMesh) {
     let (indices, positions) = (mesh.indices(), mesh.positions());
+    prefetch(packets, i + 4 * PREFETCH_BLOCKS);
     if let Some(far) = packets.get(i + 2 * PREFETCH_BLOCKS) {
         for &p in &far.prims {
             prefetch(indices, p as usize);
@@ -309,41 +312,30 @@ fn prefetch_ahead<const P: usize>(packets: &[TriPacket<P>], i: usize, mesh: &Tri
     }
 }
 
-/// Repacks `packet` from the mesh's corners, adds its triangles' box areas to `area`, and keeps the
-/// boxes of its degenerate triangles in `degenerate` (one entry per lane). Returns the block's box.
-/// Degenerate triangles are NaN in the blocks but have a box in the binary tree, so they count here as
-/// they do there. A block on the stack, not a vector per block: this runs once per block per frame.
+/// Repacks `packet` from the mesh's corners in place (its triangles and unused lanes stay), adds its
+/// triangles' box areas to `area`, and keeps the boxes of its degenerate triangles in `degenerate` (one
+/// entry per lane). Returns the block's box. Degenerate triangles are NaN in the blocks but have a box
+/// in the binary tree, so they count here as they do there.
 fn repack<const P: usize>(
     packet: &mut TriPacket<P>,
     mesh: &TriangleMesh,
     degenerate: &mut [[f32; 6]],
     area: &mut f64,
 ) -> Aabb {
-    let mut tris = [(NO_PRIM, [Vec3::ZERO; 3]); P];
-    let mut triangle_boxes = [(Vec3A::ZERO, Vec3A::ZERO); P];
-    let n = packet.len();
     let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-    for ((slot, b), &p) in tris
-        .iter_mut()
-        .zip(&mut triangle_boxes)
-        .zip(&packet.prims[..n])
-    {
-        let corners = mesh.triangle(p as usize);
+    for (lane, degenerate) in degenerate.iter_mut().enumerate().take(packet.len()) {
+        let corners = mesh.triangle(packet.prims[lane] as usize);
         // In vector registers: the same minima and maxima as `Aabb::from_points` (the corners are
         // finite), and the same half area as `Aabb::half_area`, operation for operation.
-        let [a, b3, c] = corners.map(Vec3A::from);
-        *b = (a.min(b3).min(c), a.max(b3).max(c));
-        let e = b.1 - b.0;
+        let [a, b, c] = corners.map(Vec3A::from);
+        let (min, max) = (a.min(b).min(c), a.max(b).max(c));
+        let e = max - min;
         *area += (e.x * e.y + e.y * e.z + e.z * e.x) as f64;
-        (lo, hi) = (lo.min(b.0), hi.max(b.1));
-        *slot = (p, corners);
-    }
-    *packet = TriPacket::pack(&tris[..n]);
-    for lane in 0..n {
+        (lo, hi) = (lo.min(min), hi.max(max));
+        packet.set_corners(lane, corners);
         // The mesh's corners are finite, so NaN marks a triangle the block stores as degenerate.
         if packet.corners[0][0][lane].is_nan() {
-            let (min, max) = triangle_boxes[lane];
-            degenerate[lane] = [min.x, min.y, min.z, max.x, max.y, max.z];
+            *degenerate = [min.x, min.y, min.z, max.x, max.y, max.z];
         }
     }
     Aabb::new(lo.into(), hi.into())
