@@ -110,6 +110,7 @@ def test_dtypes_and_layouts_give_the_same_answers(scene):
         (np.asfortranarray(o32), np.asfortranarray(d32)),
         (wide_o[:, 1::2], directions[::1]),  # strided
         (frozen_o, frozen_d),  # read-only float32, read in place
+        (o32.astype(">f4"), d32.astype(">f4")),  # big-endian float32: converted, not read in place
         (origins.tolist(), directions.tolist()),
     ]
     for o, d in variants:
