@@ -1,6 +1,6 @@
 //! Rays with the per-ray constants that box tests need.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use crate::float::{max_num, min_num};
 use crate::Aabb;
@@ -89,6 +89,21 @@ impl Ray {
         self.near.map(|i| i / 4)
     }
 
+    /// The axis (0, 1, 2) along which the direction is largest in magnitude, the first of equals (the
+    /// watertight triangle test's `kz`). Without a branch: for incoherent rays a branch per comparison
+    /// would be mispredicted half the time.
+    #[inline(always)]
+    pub(crate) fn dominant_axis(&self) -> usize {
+        let a = self.direction.abs();
+        let x = (a.x >= a.y) & (a.x >= a.z);
+        let y = a.y >= a.z;
+        if x {
+            0
+        } else {
+            2 - y as usize
+        }
+    }
+
     /// The point at distance parameter `t`.
     pub fn at(&self, t: f32) -> Vec3 {
         self.origin + self.direction * t
@@ -98,13 +113,18 @@ impl Ray {
     /// `t` range that is not NaN. Queries on other rays report a miss; batch front-ends reject them.
     #[inline]
     pub fn is_valid(&self) -> bool {
-        // `0 * x` is zero for a finite `x` and NaN otherwise, so one sum checks all six components
-        // (and `&` rather than `&&` takes no branch per test): every query pays this once.
-        let (o, d) = (self.origin, self.direction);
-        (o * 0.0 + d * 0.0 == Vec3::ZERO)
-            & (d != Vec3::ZERO)
-            & !self.t_min.is_nan()
-            & !self.t_max.is_nan()
+        // Every query pays this once: on vector registers (one compare per condition for all three
+        // components), and `&` rather than `&&`, so no branch per test.
+        let (o, d) = (Vec3A::from(self.origin), Vec3A::from(self.direction));
+        let finite = o.abs().cmplt(Vec3A::INFINITY) & d.abs().cmplt(Vec3A::INFINITY);
+        finite.all() & d.cmpne(Vec3A::ZERO).any() & !(self.t_min.is_nan() | self.t_max.is_nan())
+    }
+
+    /// The octant as a mask: bit `a` set when the direction's component `a` has its sign bit set
+    /// (as [`Ray::octant`]).
+    #[inline(always)]
+    pub(crate) fn octant_mask(&self) -> usize {
+        Vec3A::from(self.direction).is_negative_bitmask() as usize
     }
 
     /// Entry and exit distances of the ray through a box, clipped to `[t_min, t_max]`, or `None`.
@@ -216,6 +236,60 @@ mod tests {
         assert!(!Ray::new(Vec3::new(f32::INFINITY, 0.0, 0.0), Vec3::X).is_valid());
         assert!(!Ray::new(Vec3::ZERO, Vec3::ZERO).is_valid());
         assert!(Ray::new(Vec3::ZERO, Vec3::X).is_valid());
+    }
+
+    #[test]
+    fn validity_edge_cases() {
+        // Finite however large (a sum of the components would overflow), infinite `t` limits.
+        assert!(Ray::new(Vec3::splat(3e38), Vec3::new(3e38, -3e38, 0.0)).is_valid());
+        assert!(Ray::with_range(Vec3::ZERO, -Vec3::Z, f32::NEG_INFINITY, f32::INFINITY).is_valid());
+        assert!(Ray::new(Vec3::ZERO, Vec3::new(-0.0, 0.0, 1e-30)).is_valid());
+        assert!(!Ray::new(Vec3::ZERO, Vec3::new(-0.0, 0.0, -0.0)).is_valid());
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            for axis in 0..3 {
+                let mut v = Vec3::X;
+                v[axis] = bad;
+                assert!(!Ray::new(v, Vec3::X).is_valid(), "origin {v}");
+                assert!(!Ray::new(Vec3::ZERO, v).is_valid(), "direction {v}");
+            }
+        }
+        assert!(!Ray::with_range(Vec3::ZERO, Vec3::X, 0.0, f32::NAN).is_valid());
+    }
+
+    /// The first axis of largest magnitude (the watertight test's choice, spelt as an `if` chain
+    /// here), on ties, zeros and signs.
+    #[test]
+    fn dominant_axis_is_the_first_of_the_largest() {
+        let reference = |d: Vec3| {
+            let a = d.abs();
+            if a.x >= a.y && a.x >= a.z {
+                0
+            } else if a.y >= a.z {
+                1
+            } else {
+                2
+            }
+        };
+        let mut rng = crate::test_rng::TestRng(3);
+        let values = [0.0, -0.0, 1.0, -1.0, 0.5, -2.0];
+        for x in values {
+            for y in values {
+                for z in values {
+                    let d = Vec3::new(x, y, z);
+                    assert_eq!(Ray::new(Vec3::ZERO, d).dominant_axis(), reference(d), "{d}");
+                }
+            }
+        }
+        for _ in 0..10_000 {
+            let d = rng.vec3();
+            let ray = Ray::new(Vec3::ZERO, d);
+            assert_eq!(ray.dominant_axis(), reference(d), "{d}");
+            let octant = ray.octant();
+            assert_eq!(
+                ray.octant_mask(),
+                octant[0] | octant[1] << 1 | octant[2] << 2
+            );
+        }
     }
 
     #[test]

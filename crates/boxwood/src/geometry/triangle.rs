@@ -28,16 +28,14 @@ pub struct WatertightRay {
 impl WatertightRay {
     pub fn new(ray: &Ray) -> Self {
         let d = ray.direction;
-        let a = d.abs();
+        let kz = ray.dominant_axis();
         // The direction's components in the order (kx, ky, kz) with kx = kz + 1 and ky = kz + 2 (mod
         // 3), spelt out per case: indexing by a computed axis costs every query a few dozen
         // instructions.
-        let (kz, [dx, dy, dz]) = if a.x >= a.y && a.x >= a.z {
-            (0, [d.y, d.z, d.x])
-        } else if a.y >= a.z {
-            (1, [d.z, d.x, d.y])
-        } else {
-            (2, [d.x, d.y, d.z])
+        let [dx, dy, dz] = match kz {
+            0 => [d.y, d.z, d.x],
+            1 => [d.z, d.x, d.y],
+            _ => [d.x, d.y, d.z],
         };
         Self {
             origin: ray.origin,

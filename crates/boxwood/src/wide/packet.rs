@@ -5,6 +5,7 @@ use glam::Vec3;
 
 use super::lanes::Simd;
 use crate::geometry::{is_degenerate, TriangleHit, WatertightRay};
+use crate::Ray;
 
 /// `P` triangles: `corners[corner][axis][lane]`, and each lane's triangle index in the mesh.
 ///
@@ -77,11 +78,34 @@ impl<F: Copy> PacketRay<F> {
     /// The CPU must support `S`.
     #[inline(always)]
     pub unsafe fn new<S: Simd<P, F = F>, const P: usize>(ray: &WatertightRay) -> Self {
+        Self::sheared::<S, P>(ray.origin, [ray.sx, ray.sy, ray.sz])
+    }
+
+    /// The constants of [`WatertightRay::new`] for a ray whose dominant axis is `KZ`
+    /// ([`Ray::dominant_axis`]), computed with the axes known at compile time: the same divisions of
+    /// the same components, so the same values, without choosing the components at run time.
+    ///
+    /// # Safety
+    /// The CPU must support `S`.
+    #[inline(always)]
+    pub unsafe fn along<S: Simd<P, F = F>, const P: usize, const KZ: usize>(ray: &Ray) -> Self {
+        debug_assert_eq!(ray.dominant_axis(), KZ);
+        let d = ray.direction.to_array();
+        let dz = d[KZ];
+        let shear = [d[(KZ + 1) % 3] / dz, d[(KZ + 2) % 3] / dz, 1.0 / dz];
+        Self::sheared::<S, P>(ray.origin, shear)
+    }
+
+    #[inline(always)]
+    unsafe fn sheared<S: Simd<P, F = F>, const P: usize>(
+        origin: Vec3,
+        [sx, sy, sz]: [f32; 3],
+    ) -> Self {
         Self {
-            origin: ray.origin.to_array().map(|o| S::splat(o)),
-            sx: S::splat(ray.sx),
-            sy: S::splat(ray.sy),
-            sz: S::splat(ray.sz),
+            origin: origin.to_array().map(|o| S::splat(o)),
+            sx: S::splat(sx),
+            sy: S::splat(sy),
+            sz: S::splat(sz),
             zero: S::splat(0.0),
             one: S::splat(1.0),
         }
@@ -247,7 +271,6 @@ mod tests {
     use super::*;
     use crate::geometry::intersect_triangle_along;
     use crate::test_rng::TestRng;
-    use crate::Ray;
 
     /// A block's triangles (`(mesh index, corners)`, as [`TriPacket::pack`] takes them).
     type Block = Vec<(u32, [Vec3; 3])>;
@@ -342,6 +365,39 @@ mod tests {
             "only {exact_blocks} blocks with an exact zero"
         );
         assert!(hits > 100, "only {hits} hits");
+    }
+
+    /// The constants computed with the axes known at compile time equal those of
+    /// `WatertightRay::new` bit for bit, so both give the same block test.
+    #[test]
+    fn shear_for_a_known_axis_equals_the_watertight_ray() {
+        fn check<const KZ: usize>(ray: &Ray) {
+            // SAFETY: the scalar lanes run anywhere.
+            let (along, general) = unsafe {
+                (
+                    PacketRay::along::<Scalar, 4, KZ>(ray),
+                    PacketRay::new::<Scalar, 4>(&WatertightRay::new(ray)),
+                )
+            };
+            let bits = |r: &PacketRay<[f32; 4]>| {
+                [r.origin[0], r.origin[1], r.origin[2], r.sx, r.sy, r.sz]
+                    .map(|v| v.map(f32::to_bits))
+            };
+            assert_eq!(bits(&along), bits(&general), "{ray:?}");
+        }
+        let mut rng = TestRng(17);
+        for i in 0..10_000 {
+            let mut d = rng.vec3();
+            if i % 4 == 0 {
+                d[i % 3] = -0.0;
+            }
+            let ray = Ray::new(rng.vec3() * 100.0, d);
+            match WatertightRay::new(&ray).kz {
+                0 => check::<0>(&ray),
+                1 => check::<1>(&ray),
+                _ => check::<2>(&ray),
+            }
+        }
     }
 
     #[test]

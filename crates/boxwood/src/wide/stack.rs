@@ -101,11 +101,13 @@ pub(super) fn nearest_first<const N: usize>(mut entries: [Entry; N]) -> [Entry; 
 #[inline(always)]
 pub(super) fn with_stack<R>(needed: usize, f: impl FnOnce(&mut WideStack<'_>) -> R) -> R {
     let mut inline = [const { MaybeUninit::<Entry>::uninit() }; INLINE];
-    let mut heap = Vec::new();
+    // Made only for a deep tree: an empty `Vec` made and dropped for every ray costs a dozen
+    // instructions, a value made in one branch only a flag.
+    let mut heap;
     let buffer: &mut [MaybeUninit<Entry>] = if needed <= INLINE {
         &mut inline
     } else {
-        heap.resize(needed, MaybeUninit::uninit());
+        heap = vec![MaybeUninit::uninit(); needed];
         &mut heap
     };
     f(&mut WideStack::over(buffer))

@@ -5,14 +5,14 @@ use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
 use super::stack::{nearest_first, with_stack, WideStack};
-use crate::geometry::{TriangleHit, WatertightRay};
+use crate::geometry::TriangleHit;
 use crate::prefetch::prefetch_at;
 use crate::query::Entry;
 use crate::Ray;
 
 /// A ray's constants for the node test, broadcast to every lane: per axis the origin, the reciprocal
-/// direction for the near planes and the widened one for the far planes (as [`Ray::slab`]), and which
-/// row of a node holds the near and the far plane.
+/// direction for the near planes and the widened one for the far planes (as [`Ray::slab`]), and where
+/// in a node the near and the far plane's row lies (bytes from the node's start).
 struct NodeRay<F> {
     origin: [F; 3],
     inv: [F; 3],
@@ -22,16 +22,39 @@ struct NodeRay<F> {
     t_min: F,
 }
 
+/// Per octant ([`Ray::octant_mask`]), the byte offsets in a node of `W` lanes of the near plane's row
+/// of each axis, then the far plane's: one table read per ray instead of arithmetic on the octant.
+struct OctantRows<const W: usize>;
+
+impl<const W: usize> OctantRows<W> {
+    const ROW_BYTES: usize = W * std::mem::size_of::<f32>();
+    const TABLE: [[usize; 6]; 8] = {
+        let mut table = [[0; 6]; 8];
+        let mut octant = 0;
+        while octant < 8 {
+            let mut axis = 0;
+            while axis < 3 {
+                let negative = (octant >> axis) & 1;
+                table[octant][axis] = (axis + 3 * negative) * Self::ROW_BYTES;
+                table[octant][3 + axis] = (axis + 3 * (1 - negative)) * Self::ROW_BYTES;
+                axis += 1;
+            }
+            octant += 1;
+        }
+        table
+    };
+}
+
 impl<F: Copy> NodeRay<F> {
     #[inline(always)]
     unsafe fn new<S: Simd<W, F = F>, const W: usize>(ray: &Ray) -> Self {
-        let octant = ray.octant();
+        let rows = &OctantRows::<W>::TABLE[ray.octant_mask() & 7];
         Self {
             origin: ray.origin.to_array().map(|x| S::splat(x)),
             inv: ray.inv_direction().to_array().map(|x| S::splat(x)),
             inv_far: ray.inv_direction_far().to_array().map(|x| S::splat(x)),
-            near: [0, 1, 2].map(|a| a + 3 * octant[a]),
-            far: [0, 1, 2].map(|a| a + 3 * (1 - octant[a])),
+            near: [rows[0], rows[1], rows[2]],
+            far: [rows[3], rows[4], rows[5]],
             t_min: S::splat(ray.t_min),
         }
     }
@@ -46,10 +69,10 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
     ray: &NodeRay<S::F>,
     t_max: f32,
 ) -> (u32, S::F) {
-    let dist = |row: usize, axis: usize, scale: S::F| {
-        debug_assert!(row < 6);
-        // SAFETY: `NodeRay::new` makes every row index 0 to 5.
-        let plane = unsafe { node.bounds.get_unchecked(row) };
+    let dist = |offset: usize, axis: usize, scale: S::F| {
+        debug_assert!(offset < std::mem::size_of_val(&node.bounds));
+        // SAFETY: `OctantRows` holds the offsets of rows 0 to 5 of `bounds`, the node's first field.
+        let plane = unsafe { &*(node as *const WideNode<W>).cast::<u8>().add(offset).cast() };
         S::mul(S::sub(S::load(plane), ray.origin[axis]), scale)
     };
     let t_near = S::max(
@@ -208,7 +231,8 @@ fn prefetch_entry<N, L>(nodes: &[N], leaves: &[L], e: &Entry) {
 /// The closest hit (distance, barycentrics, mesh triangle) with node lanes `NS` and block lanes `TS`.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
+/// The CPU must support `NS` and `TS`; `nodes` must not be empty, the ray must be valid and `KZ` its
+/// dominant axis ([`Ray::dominant_axis`]).
 #[inline(always)]
 pub(crate) unsafe fn closest<
     NS: Simd<W>,
@@ -221,9 +245,8 @@ pub(crate) unsafe fn closest<
     packets: &[TriPacket<P>],
     depth: u32,
     ray: &Ray,
-    wray: &WatertightRay,
 ) -> Option<(TriangleHit, u32)> {
-    let block_ray = PacketRay::new::<TS, P>(wray);
+    let block_ray = PacketRay::along::<TS, P, KZ>(ray);
     let t_min = TS::splat(ray.t_min);
     let mut best: Option<(TriangleHit, u32)> = None;
     let mut t_max = ray.t_max;
@@ -244,7 +267,7 @@ pub(crate) unsafe fn closest<
 /// True when any triangle is hit; stops at the first block with a hit.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
+/// As for [`closest`].
 #[inline(always)]
 pub(crate) unsafe fn any<
     NS: Simd<W>,
@@ -257,9 +280,8 @@ pub(crate) unsafe fn any<
     packets: &[TriPacket<P>],
     depth: u32,
     ray: &Ray,
-    wray: &WatertightRay,
 ) -> bool {
-    let block_ray = PacketRay::new::<TS, P>(wray);
+    let block_ray = PacketRay::along::<TS, P, KZ>(ray);
     let (t_min, t_max) = (TS::splat(ray.t_min), TS::splat(ray.t_max));
     let mut found = false;
     traverse::<NS, _, W, false>(nodes, packets, depth, ray, |first, count| {
@@ -278,4 +300,76 @@ fn blocks<const P: usize>(packets: &[TriPacket<P>], first: u32, count: u32) -> &
     debug_assert!(range.end <= packets.len());
     // SAFETY: the collapse writes leaves over blocks that exist.
     unsafe { packets.get_unchecked(range) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::lanes::Scalar;
+    use super::*;
+    use crate::test_rng::slab_cases;
+
+    /// Lane by lane, the node test equals [`Ray::slab`] (hit or miss, and the entry distance bit for
+    /// bit) in every octant, with zero and negative-zero direction components: the octant table
+    /// names the rows the canonical test reads.
+    unsafe fn node_test_matches_slab<S: Simd<8>>() {
+        let mut hits = 0;
+        for (i, (ray, a, b, limit)) in slab_cases(5, 20_000).enumerate() {
+            let mut node = WideNode::<8>::empty();
+            let (la, lb) = (i % 8, (i + 3) % 8);
+            node.set(la, &a, 0, 0);
+            node.set(lb, &b, 0, 0);
+            let (mask, t_near) = test_node::<S, 8>(&node, &NodeRay::new::<S, 8>(&ray), limit);
+            let t_near = S::store(t_near);
+            for (lane, t_near) in t_near.into_iter().enumerate() {
+                let bounds = node.lane_bounds(lane);
+                let [x0, y0, z0] = bounds.min.to_array();
+                let [x1, y1, z1] = bounds.max.to_array();
+                let expected = ray.slab(&[x0, y0, z0, 0.0, x1, y1, z1, 0.0], limit);
+                assert_eq!(
+                    mask & (1 << lane) != 0,
+                    expected.is_some(),
+                    "{ray:?} {bounds:?}"
+                );
+                if let Some((t, _)) = expected {
+                    assert_eq!(t_near.to_bits(), t.to_bits(), "{ray:?} {bounds:?}");
+                    hits += 1;
+                }
+            }
+            assert_eq!(mask & !((1 << la) | (1 << lb)), 0, "an empty lane was hit");
+        }
+        assert!(hits > 500, "only {hits} hits");
+    }
+
+    #[test]
+    fn node_test_equals_the_canonical_slab_test_on_every_path() {
+        // SAFETY: the scalar lanes run anywhere; SSE is part of the x86-64 baseline; AVX2 only
+        // where detected.
+        unsafe {
+            node_test_matches_slab::<Scalar>();
+            #[cfg(target_arch = "x86_64")]
+            {
+                node_test_matches_slab::<super::super::lanes_x86::SsePair>();
+                if crate::wide::SimdPath::Avx2.is_available() {
+                    node_test_matches_slab::<super::super::lanes_x86::Avx8>();
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn octant_rows_name_the_near_and_far_planes() {
+        for octant in 0..8 {
+            let rows = OctantRows::<8>::TABLE[octant];
+            for axis in 0..3 {
+                let negative = (octant >> axis) & 1 == 1;
+                let (min_row, max_row) = (axis * 32, (axis + 3) * 32);
+                let (near, far) = if negative {
+                    (max_row, min_row)
+                } else {
+                    (min_row, max_row)
+                };
+                assert_eq!((rows[axis], rows[3 + axis]), (near, far));
+            }
+        }
+    }
 }

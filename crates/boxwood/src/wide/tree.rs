@@ -8,7 +8,7 @@ use super::node::WideNode;
 use super::packet::TriPacket;
 use super::simd::SimdPath;
 use super::traverse;
-use crate::geometry::{TriangleHit, WatertightRay};
+use crate::geometry::TriangleHit;
 use crate::{Bvh, Error, Ray, TriangleMesh};
 
 /// A `W`-wide BVH over a triangle mesh, its leaves blocks of `P` triangles: a converter from the
@@ -132,25 +132,17 @@ where
     /// index of the triangle hit; `None` on a miss or an invalid ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<(TriangleHit, u32)> {
-        if self.nodes.is_empty() || !ray.is_valid() {
-            return None;
-        }
-        let wray = WatertightRay::new(ray);
-        // SAFETY: `self.simd` passed `SimdPath::checked` (or `from_env`, which checks too); the tree
-        // has nodes and the ray is valid.
+        // SAFETY: `self.simd` passed `SimdPath::checked` (or `from_env`, which checks too).
         unsafe {
             match self.simd {
-                SimdPath::Scalar => self.closest::<Scalar, Scalar>(ray, &wray),
-                SimdPath::Sse => self
-                    .closest::<<Width<W> as Lanes<W>>::Sse, <Width<P> as Lanes<P>>::Sse>(
-                        ray, &wray,
-                    ),
+                SimdPath::Scalar => entry::closest_scalar(self, ray),
+                SimdPath::Sse => entry::closest_sse(self, ray),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => x86::closest_avx2(self, ray, &wray),
+                SimdPath::Avx2 => entry::closest_avx2(self, ray),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => x86::closest_avx512(self, ray, &wray),
+                SimdPath::Avx512 => entry::closest_avx512(self, ray),
                 #[cfg(not(target_arch = "x86_64"))]
-                _ => self.closest::<Scalar, Scalar>(ray, &wray),
+                _ => entry::closest_scalar(self, ray),
             }
         }
     }
@@ -158,86 +150,102 @@ where
     /// True when any triangle is hit strictly between `ray.t_min` and `ray.t_max`.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        if self.nodes.is_empty() || !ray.is_valid() {
-            return false;
-        }
-        let wray = WatertightRay::new(ray);
         // SAFETY: as in `intersect`.
         unsafe {
             match self.simd {
-                SimdPath::Scalar => self.any::<Scalar, Scalar>(ray, &wray),
-                SimdPath::Sse => {
-                    self.any::<<Width<W> as Lanes<W>>::Sse, <Width<P> as Lanes<P>>::Sse>(ray, &wray)
-                }
+                SimdPath::Scalar => entry::any_scalar(self, ray),
+                SimdPath::Sse => entry::any_sse(self, ray),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => x86::any_avx2(self, ray, &wray),
+                SimdPath::Avx2 => entry::any_avx2(self, ray),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => x86::any_avx512(self, ray, &wray),
+                SimdPath::Avx512 => entry::any_avx512(self, ray),
                 #[cfg(not(target_arch = "x86_64"))]
-                _ => self.any::<Scalar, Scalar>(ray, &wray),
+                _ => entry::any_scalar(self, ray),
             }
         }
     }
 
-    /// Closest hit with the triangle test specialised for the ray's dominant axis.
+    /// The whole closest-hit query on node lanes `NS` and block lanes `TS`: the checks, the ray's
+    /// constants for its dominant axis, the traversal.
+    ///
+    /// # Safety
+    /// The CPU must support `NS` and `TS`.
     #[inline(always)]
     unsafe fn closest<NS: super::lanes::Simd<W>, TS: super::lanes::Simd<P>>(
         &self,
         ray: &Ray,
-        wray: &WatertightRay,
     ) -> Option<(TriangleHit, u32)> {
+        if self.nodes.is_empty() || !ray.is_valid() {
+            return None;
+        }
         let (n, p, d) = (&self.nodes[..], &self.packets[..], self.depth);
-        match wray.kz {
-            0 => traverse::closest::<NS, TS, W, P, 0>(n, p, d, ray, wray),
-            1 => traverse::closest::<NS, TS, W, P, 1>(n, p, d, ray, wray),
-            _ => traverse::closest::<NS, TS, W, P, 2>(n, p, d, ray, wray),
+        match ray.dominant_axis() {
+            0 => traverse::closest::<NS, TS, W, P, 0>(n, p, d, ray),
+            1 => traverse::closest::<NS, TS, W, P, 1>(n, p, d, ray),
+            _ => traverse::closest::<NS, TS, W, P, 2>(n, p, d, ray),
         }
     }
 
+    /// The whole any-hit query, as [`WideBvh::closest`].
+    ///
+    /// # Safety
+    /// The CPU must support `NS` and `TS`.
     #[inline(always)]
-    unsafe fn any<NS: super::lanes::Simd<W>, TS: super::lanes::Simd<P>>(
-        &self,
-        ray: &Ray,
-        wray: &WatertightRay,
-    ) -> bool {
+    unsafe fn any<NS: super::lanes::Simd<W>, TS: super::lanes::Simd<P>>(&self, ray: &Ray) -> bool {
+        if self.nodes.is_empty() || !ray.is_valid() {
+            return false;
+        }
         let (n, p, d) = (&self.nodes[..], &self.packets[..], self.depth);
-        match wray.kz {
-            0 => traverse::any::<NS, TS, W, P, 0>(n, p, d, ray, wray),
-            1 => traverse::any::<NS, TS, W, P, 1>(n, p, d, ray, wray),
-            _ => traverse::any::<NS, TS, W, P, 2>(n, p, d, ray, wray),
+        match ray.dominant_axis() {
+            0 => traverse::any::<NS, TS, W, P, 0>(n, p, d, ray),
+            1 => traverse::any::<NS, TS, W, P, 1>(n, p, d, ray),
+            _ => traverse::any::<NS, TS, W, P, 2>(n, p, d, ray),
         }
     }
 }
 
-/// The paths that need CPU features beyond the x86-64 baseline: each a function compiled for its
-/// features, the whole traversal inlined into it, entered only after runtime detection.
-#[cfg(target_arch = "x86_64")]
-mod x86 {
+/// One entry point per (path, query), each the whole query compiled for the path's CPU features, and
+/// never inlined into `intersect`/`occluded`: those become a jump to the path, with no frame of their
+/// own (a frame that holds the inlined scalar and SSE paths costs every query its prologue, and the
+/// ray's constants a round trip through memory).
+mod entry {
     use super::*;
 
+    type SseLanes<const W: usize> = <Width<W> as Lanes<W>>::Sse;
+    #[cfg(target_arch = "x86_64")]
     type Avx2Lanes<const W: usize> = <Width<W> as Lanes<W>>::Avx2;
+    #[cfg(target_arch = "x86_64")]
     type Avx512Lanes<const W: usize> = <Width<W> as Lanes<W>>::Avx512;
+    type ScalarLanes<const W: usize> = Scalar;
 
-    /// One entry point per (path, query): the lane types of the path, compiled with its features.
     macro_rules! entry_point {
-        ($name:ident, $features:literal, $lanes:ident, $query:ident -> $out:ty) => {
-            #[target_feature(enable = $features)]
+        ($name:ident, [$($features:literal)?], $lanes:ident, $query:ident -> $out:ty) => {
+            $(#[target_feature(enable = $features)])?
+            #[inline(never)]
             pub(super) unsafe fn $name<const W: usize, const P: usize>(
                 t: &WideBvh<W, P>,
                 ray: &Ray,
-                wray: &WatertightRay,
             ) -> $out
             where
                 Width<W>: Lanes<W>,
                 Width<P>: Lanes<P>,
             {
-                t.$query::<$lanes<W>, $lanes<P>>(ray, wray)
+                t.$query::<$lanes<W>, $lanes<P>>(ray)
             }
         };
     }
 
-    entry_point!(closest_avx2, "avx2,fma", Avx2Lanes, closest -> Option<(TriangleHit, u32)>);
-    entry_point!(any_avx2, "avx2,fma", Avx2Lanes, any -> bool);
-    entry_point!(closest_avx512, "avx2,fma,avx512f,avx512vl", Avx512Lanes, closest -> Option<(TriangleHit, u32)>);
-    entry_point!(any_avx512, "avx2,fma,avx512f,avx512vl", Avx512Lanes, any -> bool);
+    type Closest = Option<(TriangleHit, u32)>;
+    entry_point!(closest_scalar, [], ScalarLanes, closest -> Closest);
+    entry_point!(any_scalar, [], ScalarLanes, any -> bool);
+    entry_point!(closest_sse, [], SseLanes, closest -> Closest);
+    entry_point!(any_sse, [], SseLanes, any -> bool);
+    #[cfg(target_arch = "x86_64")]
+    entry_point!(closest_avx2, ["avx2,fma"], Avx2Lanes, closest -> Closest);
+    #[cfg(target_arch = "x86_64")]
+    entry_point!(any_avx2, ["avx2,fma"], Avx2Lanes, any -> bool);
+    #[cfg(target_arch = "x86_64")]
+    entry_point!(closest_avx512, ["avx2,fma,avx512f,avx512vl"], Avx512Lanes, closest -> Closest);
+    #[cfg(target_arch = "x86_64")]
+    entry_point!(any_avx512, ["avx2,fma,avx512f,avx512vl"], Avx512Lanes, any -> bool);
 }
