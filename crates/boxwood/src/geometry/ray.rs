@@ -90,8 +90,8 @@ impl Ray {
     }
 
     /// The axis (0, 1, 2) along which the direction is largest in magnitude, the first of equals (the
-    /// watertight triangle test's `kz`). Without a branch: for incoherent rays a branch per comparison
-    /// would be mispredicted half the time.
+    /// watertight triangle test's `kz`). Written with `&` rather than `&&`, so the compiler may select
+    /// rather than branch (the wide traversal dispatches on the result anyway).
     #[inline(always)]
     pub(crate) fn dominant_axis(&self) -> usize {
         let a = self.direction.abs();
