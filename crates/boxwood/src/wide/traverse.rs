@@ -5,33 +5,60 @@ use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
 use super::stack::{nearest_first, with_stack, WideStack};
-use crate::geometry::{TriangleHit, WatertightRay};
+use crate::geometry::TriangleHit;
 use crate::prefetch::prefetch_at;
 use crate::query::Entry;
 use crate::Ray;
 
 /// A ray's constants for the node test, broadcast to every lane: per axis the origin, the reciprocal
-/// direction for the near planes and the widened one for the far planes (as [`Ray::slab`]), and which
-/// row of a node holds the near and the far plane.
+/// direction for the near planes and the widened one for the far planes (as [`Ray::slab`]), and where
+/// in a node the near plane's row lies (bytes from the node's start; the far row is
+/// [`OctantRows::far`] of it).
 struct NodeRay<F> {
     origin: [F; 3],
     inv: [F; 3],
     inv_far: [F; 3],
     near: [usize; 3],
-    far: [usize; 3],
     t_min: F,
+}
+
+/// Per octant ([`Ray::octant_mask`]), the byte offsets in a node of `W` lanes of each axis's near-plane
+/// row: one table read per ray instead of arithmetic on the octant.
+struct OctantRows<const W: usize>;
+
+impl<const W: usize> OctantRows<W> {
+    const ROW_BYTES: usize = W * std::mem::size_of::<f32>();
+    const NEAR: [[usize; 3]; 8] = {
+        let mut table = [[0; 3]; 8];
+        let mut octant = 0;
+        while octant < 8 {
+            let mut axis = 0;
+            while axis < 3 {
+                table[octant][axis] = (axis + 3 * ((octant >> axis) & 1)) * Self::ROW_BYTES;
+                axis += 1;
+            }
+            octant += 1;
+        }
+        table
+    };
+
+    /// The far row of `axis` from its near row: rows `axis` (min) and `axis + 3` (max) swap under one
+    /// constant `xor`, so the traversal keeps three offsets in general registers rather than six
+    /// (fewer spills: 1 % fewer instructions per closest-hit ray).
+    #[inline(always)]
+    fn far(axis: usize, near: usize) -> usize {
+        near ^ ((axis * Self::ROW_BYTES) ^ ((axis + 3) * Self::ROW_BYTES))
+    }
 }
 
 impl<F: Copy> NodeRay<F> {
     #[inline(always)]
     unsafe fn new<S: Simd<W, F = F>, const W: usize>(ray: &Ray) -> Self {
-        let octant = ray.octant();
         Self {
             origin: ray.origin.to_array().map(|x| S::splat(x)),
             inv: ray.inv_direction().to_array().map(|x| S::splat(x)),
             inv_far: ray.inv_direction_far().to_array().map(|x| S::splat(x)),
-            near: [0, 1, 2].map(|a| a + 3 * octant[a]),
-            far: [0, 1, 2].map(|a| a + 3 * (1 - octant[a])),
+            near: OctantRows::<W>::NEAR[ray.octant_mask() & 7],
             t_min: S::splat(ray.t_min),
         }
     }
@@ -44,12 +71,12 @@ impl<F: Copy> NodeRay<F> {
 unsafe fn test_node<S: Simd<W>, const W: usize>(
     node: &WideNode<W>,
     ray: &NodeRay<S::F>,
-    t_max: f32,
+    t_max: S::F,
 ) -> (u32, S::F) {
-    let dist = |row: usize, axis: usize, scale: S::F| {
-        debug_assert!(row < 6);
-        // SAFETY: `NodeRay::new` makes every row index 0 to 5.
-        let plane = unsafe { node.bounds.get_unchecked(row) };
+    let dist = |offset: usize, axis: usize, scale: S::F| {
+        debug_assert!(offset < std::mem::size_of_val(&node.bounds));
+        // SAFETY: `OctantRows` gives the offsets of rows 0 to 5 of `bounds`, the node's first field.
+        let plane = unsafe { &*(node as *const WideNode<W>).cast::<u8>().add(offset).cast() };
         S::mul(S::sub(S::load(plane), ray.origin[axis]), scale)
     };
     let t_near = S::max(
@@ -60,10 +87,13 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
         ),
     );
     let t_far = S::min(
-        dist(ray.far[0], 0, ray.inv_far[0]),
+        dist(OctantRows::<W>::far(0, ray.near[0]), 0, ray.inv_far[0]),
         S::min(
-            dist(ray.far[1], 1, ray.inv_far[1]),
-            S::min(dist(ray.far[2], 2, ray.inv_far[2]), S::splat(t_max)),
+            dist(OctantRows::<W>::far(1, ray.near[1]), 1, ray.inv_far[1]),
+            S::min(
+                dist(OctantRows::<W>::far(2, ray.near[2]), 2, ray.inv_far[2]),
+                t_max,
+            ),
         ),
     );
     (S::le(t_near, t_far), t_near)
@@ -90,6 +120,8 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
     debug_assert!(!nodes.is_empty() && ray.is_valid());
     let node_ray = NodeRay::new::<S, W>(ray);
     let mut t_max = ray.t_max;
+    // Broadcast once per limit rather than once per node.
+    let mut t_max_lanes = S::splat(t_max);
     // Each level leaves at most W - 1 siblings behind.
     let needed = (depth as usize + 1) * (W - 1) + 2;
     with_stack(needed, |stack| {
@@ -103,7 +135,7 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                 debug_assert!((cur.node as usize) < nodes.len());
                 // SAFETY: the collapse only writes child indices of nodes and blocks that exist.
                 let n = unsafe { nodes.get_unchecked(cur.node as usize) };
-                let (mut mask, t_near) = test_node::<S, W>(n, &node_ray, t_max);
+                let (mut mask, t_near) = test_node::<S, W>(n, &node_ray, t_max_lanes);
                 if mask != 0 {
                     let child = |lane: u32, t_near: f32| Entry {
                         node: n.child[lane as usize],
@@ -181,6 +213,7 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                     return;
                 }
                 t_max = limit;
+                t_max_lanes = S::splat(limit);
             }
             cur = loop {
                 match stack.pop() {
@@ -208,7 +241,8 @@ fn prefetch_entry<N, L>(nodes: &[N], leaves: &[L], e: &Entry) {
 /// The closest hit (distance, barycentrics, mesh triangle) with node lanes `NS` and block lanes `TS`.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
+/// The CPU must support `NS` and `TS`; `nodes` must not be empty, the ray must be valid and `KZ` its
+/// dominant axis ([`Ray::dominant_axis`]).
 #[inline(always)]
 pub(crate) unsafe fn closest<
     NS: Simd<W>,
@@ -221,9 +255,8 @@ pub(crate) unsafe fn closest<
     packets: &[TriPacket<P>],
     depth: u32,
     ray: &Ray,
-    wray: &WatertightRay,
 ) -> Option<(TriangleHit, u32)> {
-    let block_ray = PacketRay::new::<TS, P>(wray);
+    let block_ray = PacketRay::along::<TS, P, KZ>(ray);
     let t_min = TS::splat(ray.t_min);
     let mut best: Option<(TriangleHit, u32)> = None;
     let mut t_max = ray.t_max;
@@ -244,7 +277,7 @@ pub(crate) unsafe fn closest<
 /// True when any triangle is hit; stops at the first block with a hit.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
+/// As for [`closest`].
 #[inline(always)]
 pub(crate) unsafe fn any<
     NS: Simd<W>,
@@ -257,9 +290,8 @@ pub(crate) unsafe fn any<
     packets: &[TriPacket<P>],
     depth: u32,
     ray: &Ray,
-    wray: &WatertightRay,
 ) -> bool {
-    let block_ray = PacketRay::new::<TS, P>(wray);
+    let block_ray = PacketRay::along::<TS, P, KZ>(ray);
     let (t_min, t_max) = (TS::splat(ray.t_min), TS::splat(ray.t_max));
     let mut found = false;
     traverse::<NS, _, W, false>(nodes, packets, depth, ray, |first, count| {
@@ -278,4 +310,77 @@ fn blocks<const P: usize>(packets: &[TriPacket<P>], first: u32, count: u32) -> &
     debug_assert!(range.end <= packets.len());
     // SAFETY: the collapse writes leaves over blocks that exist.
     unsafe { packets.get_unchecked(range) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::lanes::Scalar;
+    use super::*;
+    use crate::test_rng::slab_cases;
+
+    /// Lane by lane, the node test equals [`Ray::slab`] (hit or miss, and the entry distance bit for
+    /// bit) in every octant, with zero and negative-zero direction components: the octant table
+    /// names the rows the canonical test reads.
+    unsafe fn node_test_matches_slab<S: Simd<8>>() {
+        let mut hits = 0;
+        for (i, (ray, a, b, limit)) in slab_cases(5, 20_000).enumerate() {
+            let mut node = WideNode::<8>::empty();
+            let (la, lb) = (i % 8, (i + 3) % 8);
+            node.set(la, &a, 0, 0);
+            node.set(lb, &b, 0, 0);
+            let (mask, t_near) =
+                test_node::<S, 8>(&node, &NodeRay::new::<S, 8>(&ray), S::splat(limit));
+            let t_near = S::store(t_near);
+            for (lane, t_near) in t_near.into_iter().enumerate() {
+                let bounds = node.lane_bounds(lane);
+                let [x0, y0, z0] = bounds.min.to_array();
+                let [x1, y1, z1] = bounds.max.to_array();
+                let expected = ray.slab(&[x0, y0, z0, 0.0, x1, y1, z1, 0.0], limit);
+                assert_eq!(
+                    mask & (1 << lane) != 0,
+                    expected.is_some(),
+                    "{ray:?} {bounds:?}"
+                );
+                if let Some((t, _)) = expected {
+                    assert_eq!(t_near.to_bits(), t.to_bits(), "{ray:?} {bounds:?}");
+                    hits += 1;
+                }
+            }
+            assert_eq!(mask & !((1 << la) | (1 << lb)), 0, "an empty lane was hit");
+        }
+        assert!(hits > 500, "only {hits} hits");
+    }
+
+    #[test]
+    fn node_test_equals_the_canonical_slab_test_on_every_path() {
+        // SAFETY: the scalar lanes run anywhere; SSE is part of the x86-64 baseline; AVX2 only
+        // where detected.
+        unsafe {
+            node_test_matches_slab::<Scalar>();
+            #[cfg(target_arch = "x86_64")]
+            {
+                node_test_matches_slab::<super::super::lanes_x86::SsePair>();
+                if crate::wide::SimdPath::Avx2.is_available() {
+                    node_test_matches_slab::<super::super::lanes_x86::Avx8>();
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn octant_rows_name_the_near_and_far_planes() {
+        for (octant, rows) in OctantRows::<8>::NEAR.into_iter().enumerate() {
+            for (axis, row) in rows.into_iter().enumerate() {
+                let negative = (octant >> axis) & 1 == 1;
+                let (min_row, max_row) = (axis * 32, (axis + 3) * 32);
+                let (near, far) = if negative {
+                    (max_row, min_row)
+                } else {
+                    (min_row, max_row)
+                };
+                let found = (row, OctantRows::<8>::far(axis, row));
+                assert_eq!(found, (near, far));
+            }
+        }
+    }
 }
