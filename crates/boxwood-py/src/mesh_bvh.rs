@@ -177,7 +177,7 @@ impl PyMeshBvh {
         num_threads: Option<i64>,
     ) -> PyResult<RayHits> {
         let rays = RayArrays::new(origins, directions, t_min, t_max)?;
-        rays::intersect(py, &self.bvh, &self.mesh, rays.source(), num_threads)
+        rays::intersect(py, &self.bvh, rays.source(), num_threads)
     }
 
     /// True for each ray that hits anything with `t_min < t < t_max`; bool `(n,)`.

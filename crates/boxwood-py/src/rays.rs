@@ -184,14 +184,19 @@ impl AllRayHits {
 pub fn intersect(
     py: Python<'_>,
     bvh: &MeshBvh,
-    mesh: &TriangleMesh,
     rays: RaySource<'_>,
     num_threads: Option<i64>,
 ) -> PyResult<RayHits> {
     let columns = threads::detached(py, num_threads, || {
         HitColumns::fill(rays.len(), |i| {
-            bvh.intersect(&rays.ray(i))
-                .map(|h| HitRow::of_mesh(mesh, &h))
+            bvh.intersect_with_normal(&rays.ray(i))
+                .map(|(h, normal)| HitRow {
+                    t: h.t,
+                    prim: h.prim,
+                    u: h.u,
+                    v: h.v,
+                    normal: normal.to_array(),
+                })
         })
     })?;
     RayHits::new(py, columns)

@@ -76,6 +76,22 @@ fn paths_match_scalar(bvh: &mut MeshBvh, rays: &[Ray], context: &str) {
     }
 }
 
+/// `intersect_with_normal` is `intersect` with the normal of the mesh's triangle, bit for bit: the
+/// corners it reads from the tree's own copy are the mesh's.
+fn normals_match_mesh(bvh: &MeshBvh, mesh: &TriangleMesh, rays: &[Ray], context: &str) {
+    for (i, ray) in rays.iter().enumerate() {
+        let expected = bvh.intersect(ray).map(|h| {
+            let [a, b, c] = mesh.triangle(h.prim as usize);
+            (h, (b - a).cross(c - a).normalize_or_zero())
+        });
+        assert_eq!(
+            bvh.intersect_with_normal(ray),
+            expected,
+            "{context} ray {i} {ray:?}"
+        );
+    }
+}
+
 #[test]
 fn random_soups_every_path_equals_scalar_and_brute_force() {
     let mut rng = Rng(7);
@@ -87,6 +103,7 @@ fn random_soups_every_path_equals_scalar_and_brute_force() {
                 let mut bvh = MeshBvh::with_layout(&mesh, &config, layout).unwrap();
                 let context = format!("soup {k} ({n} tris) {layout} {:?}", config.builder);
                 paths_match_scalar(&mut bvh, &rays, &context);
+                normals_match_mesh(&bvh, &mesh, &rays, &context);
                 for (i, ray) in rays.iter().enumerate() {
                     let expected = brute_closest(&mesh, ray);
                     let got = bvh.intersect(ray).map(|h| h.t);
@@ -296,9 +313,11 @@ fn real_meshes_spec_rays_every_path() {
                 .step_by(97)
                 .map(|r| r.to_ray())
                 .collect();
+            normals_match_mesh(&binary, &mesh, &rays, &format!("{name} {set} bvh2"));
             for layout in WIDE {
                 let mut wide = MeshBvh::from_bvh_with_layout(&mesh, bvh.clone(), layout).unwrap();
                 paths_match_scalar(&mut wide, &rays, &format!("{name} {set} {layout}"));
+                normals_match_mesh(&wide, &mesh, &rays, &format!("{name} {set} {layout}"));
                 for (i, ray) in rays.iter().enumerate() {
                     let (a, b) = (wide.intersect(ray), binary.intersect(ray));
                     assert_eq!(a.is_some(), b.is_some(), "{name} {set} {layout} ray {i}");

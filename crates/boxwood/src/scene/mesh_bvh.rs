@@ -338,12 +338,40 @@ impl MeshBvh {
             Traversal::Bvh4(w) => return w.intersect(ray).map(|(h, prim)| Hit::new(h, prim)),
             Traversal::Bvh8(w) => return w.intersect(ray).map(|(h, prim)| Hit::new(h, prim)),
         };
-        let wray = WatertightRay::new(ray);
-        match wray.kz {
-            0 => intersect_along::<0>(soa, triangles, ray, &wray),
-            1 => intersect_along::<1>(soa, triangles, ray, &wray),
-            _ => intersect_along::<2>(soa, triangles, ray, &wray),
-        }
+        intersect_bvh2(soa, triangles, ray).map(|(hit, _)| hit)
+    }
+
+    /// [`MeshBvh::intersect`] with the unit geometric normal of the triangle hit, `(v1 - v0) x (v2 -
+    /// v0)` normalised (the mesh's winding, not turned towards the ray). The corners come from the
+    /// tree's own copy of the triangle, which the hit has just brought into cache, rather than from the
+    /// mesh, where they lie at random: the normal costs a few nanoseconds, not a cache miss or four.
+    ///
+    /// ```
+    /// use boxwood::{BuildConfig, MeshBvh, Ray, TriangleMesh, Vec3};
+    /// let mesh = TriangleMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+    /// let bvh = MeshBvh::new(&mesh, &BuildConfig::default()).unwrap();
+    /// let (hit, normal) = bvh
+    ///     .intersect_with_normal(&Ray::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z))
+    ///     .unwrap();
+    /// assert_eq!((hit.prim, normal), (0, Vec3::Z));
+    /// ```
+    #[inline]
+    pub fn intersect_with_normal(&self, ray: &Ray) -> Option<(Hit, Vec3)> {
+        let (hit, [a, b, c]) = match &self.traversal {
+            Traversal::Bvh2 { soa, triangles } => {
+                let (hit, slot) = intersect_bvh2(soa, triangles, ray)?;
+                (hit, triangles[slot as usize])
+            }
+            Traversal::Bvh4(w) => {
+                let (h, lane) = w.intersect_lane(ray)?;
+                (Hit::new(h, w.prim_at(lane)), w.triangle_at(lane))
+            }
+            Traversal::Bvh8(w) => {
+                let (h, lane) = w.intersect_lane(ray)?;
+                (Hit::new(h, w.prim_at(lane)), w.triangle_at(lane))
+            }
+        };
+        Some((hit, (b - a).cross(c - a).normalize_or_zero()))
     }
 
     /// True when any triangle is hit strictly between `ray.t_min` and `ray.t_max`.
@@ -447,6 +475,17 @@ impl MeshBvh {
     }
 }
 
+/// The closest hit in the `Bvh2` layout, and the slot of the triangle hit in `triangles`.
+#[inline]
+fn intersect_bvh2(soa: &Soa2, triangles: &[[Vec3; 3]], ray: &Ray) -> Option<(Hit, u32)> {
+    let wray = WatertightRay::new(ray);
+    match wray.kz {
+        0 => intersect_along::<0>(soa, triangles, ray, &wray),
+        1 => intersect_along::<1>(soa, triangles, ray, &wray),
+        _ => intersect_along::<2>(soa, triangles, ray, &wray),
+    }
+}
+
 /// `Bvh2` traversal with the triangle test specialised for the ray's dominant axis.
 #[inline(always)]
 fn intersect_along<const KZ: usize>(
@@ -454,11 +493,11 @@ fn intersect_along<const KZ: usize>(
     triangles: &[[Vec3; 3]],
     ray: &Ray,
     wray: &WatertightRay,
-) -> Option<Hit> {
+) -> Option<(Hit, u32)> {
     let t_min = ray.t_min;
     soa.closest_hit(ray, |slot, id, t_max| {
         let h = intersect_triangle_along::<KZ>(wray, &triangles[slot as usize], t_min, t_max)?;
-        Some((h.t, Hit::new(h, id)))
+        Some((h.t, (Hit::new(h, id), slot)))
     })
     .map(|(_, hit)| hit)
 }

@@ -238,7 +238,8 @@ fn prefetch_entry<N, L>(nodes: &[N], leaves: &[L], e: &Entry) {
     }
 }
 
-/// The closest hit (distance, barycentrics, mesh triangle) with node lanes `NS` and block lanes `TS`.
+/// The closest hit (distance, barycentrics) and the block lane of its triangle (`packet * P + lane`)
+/// with node lanes `NS` and block lanes `TS`.
 ///
 /// # Safety
 /// The CPU must support `NS` and `TS`; `nodes` must not be empty, the ray must be valid and `KZ` its
@@ -261,12 +262,12 @@ pub(crate) unsafe fn closest<
     let mut best: Option<(TriangleHit, u32)> = None;
     let mut t_max = ray.t_max;
     traverse::<NS, _, W, true>(nodes, packets, depth, ray, |first, count| {
-        for packet in blocks(packets, first, count) {
+        for (k, packet) in blocks(packets, first, count).iter().enumerate() {
             let hits = test_block::<TS, P, KZ>(packet, &block_ray, t_min, TS::splat(t_max));
             if hits.mask != 0 {
                 let (lane, hit) = hits.nearest::<TS, P>();
                 t_max = hit.t;
-                best = Some((hit, packet.prims[lane]));
+                best = Some((hit, (first as usize + k) as u32 * P as u32 + lane as u32));
             }
         }
         (false, t_max)

@@ -132,6 +132,22 @@ where
     /// index of the triangle hit; `None` on a miss or an invalid ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<(TriangleHit, u32)> {
+        let (hit, lane) = self.intersect_lane(ray)?;
+        Some((hit, self.prim_at(lane)))
+    }
+
+    /// The mesh index of the triangle at block lane `lane` (`packet * P + lane`).
+    #[inline]
+    pub(crate) fn prim_at(&self, lane: u32) -> u32 {
+        let lane = lane as usize;
+        self.packets[lane / P].prims[lane % P]
+    }
+
+    /// [`WideBvh::intersect`] with the block lane of the triangle hit (`packet * P + lane`) in place
+    /// of its mesh index: [`WideBvh::triangle_at`] reads its corners from the block the hit came
+    /// from, which is still in cache.
+    #[inline]
+    pub(crate) fn intersect_lane(&self, ray: &Ray) -> Option<(TriangleHit, u32)> {
         // SAFETY: `self.simd` passed `SimdPath::checked` (or `from_env`, which checks too).
         unsafe {
             match self.simd {
@@ -166,7 +182,7 @@ where
     }
 
     /// The whole closest-hit query on node lanes `NS` and block lanes `TS`: the checks, the ray's
-    /// constants for its dominant axis, the traversal.
+    /// constants for its dominant axis, the traversal; the hit's block lane.
     ///
     /// # Safety
     /// The CPU must support `NS` and `TS`.
