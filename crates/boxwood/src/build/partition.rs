@@ -11,35 +11,82 @@ pub(crate) struct Partition {
     pub right: RunBounds,
 }
 
-/// Moves the primitives for which `goes_left` holds to the front, each one classified exactly once.
-/// Returns `None` when one side would be empty.
+/// Moves the primitives for which `goes_left` holds to the front. Returns `None` when one side would
+/// be empty.
+///
+/// A split plane through a node sends primitives either way at random, so a branch on the side
+/// would be mispredicted about half the time; nothing here branches on it. Blocks of [`BLOCK`]
+/// primitives at both ends are classified into lists of the misplaced ones, which are then swapped
+/// pairwise (Edelkamp and Weiss 2016, "BlockQuicksort"), so only misplaced primitives move; the middle
+/// left over takes [`partition_rest`]. The bounds of both sides are grown afterwards, in one pass
+/// each over memory still in cache.
 #[inline]
 pub(crate) fn partition_by(
     prims: &mut [PrimRef],
     mut goes_left: impl FnMut(&PrimRef) -> bool,
 ) -> Option<Partition> {
-    let mut left = RunBounds::EMPTY;
-    let mut right = RunBounds::EMPTY;
-    let (mut i, mut j) = (0, prims.len());
-    while i < j {
-        // Work on a copy: growing the bounds from the just-swapped memory would read back a partly
-        // overlapping store, which the CPU cannot forward.
-        let p = prims[i];
-        if goes_left(&p) {
-            left.grow(&p);
-            i += 1;
-        } else {
-            j -= 1;
-            prims[i] = prims[j];
-            prims[j] = p;
-            right.grow(&p);
+    let n = prims.len();
+    // `prims[..l]` goes left and `prims[r..]` right; the blocks are `prims[l..l + BLOCK]` and
+    // `prims[r - BLOCK..r]`, and the lists hold their misplaced primitives not yet swapped, by
+    // offset from `l` and from `r - 1`.
+    let (mut l, mut r) = (0, n);
+    let (mut wrong_left, mut wrong_right) = ([0u8; BLOCK], [0u8; BLOCK]);
+    let (mut from_left, mut count_left, mut from_right, mut count_right) = (0, 0, 0, 0);
+    while r - l >= 2 * BLOCK {
+        if count_left == 0 {
+            from_left = 0;
+            for (i, p) in prims[l..l + BLOCK].iter().enumerate() {
+                wrong_left[count_left] = i as u8;
+                count_left += usize::from(!goes_left(p));
+            }
+        }
+        if count_right == 0 {
+            from_right = 0;
+            for (i, p) in prims[r - BLOCK..r].iter().rev().enumerate() {
+                wrong_right[count_right] = i as u8;
+                count_right += usize::from(goes_left(p));
+            }
+        }
+        let swaps = count_left.min(count_right);
+        for k in 0..swaps {
+            let a = l + wrong_left[from_left + k] as usize;
+            let b = r - 1 - wrong_right[from_right + k] as usize;
+            prims.swap(a, b);
+        }
+        (from_left, count_left) = (from_left + swaps, count_left - swaps);
+        (from_right, count_right) = (from_right + swaps, count_right - swaps);
+        if count_left == 0 {
+            l += BLOCK;
+        }
+        if count_right == 0 {
+            r -= BLOCK;
         }
     }
-    (i > 0 && i < prims.len()).then_some(Partition {
-        left_count: i,
-        left,
-        right,
+    // A block with misplaced primitives left is still inside `l..r`, which is classified again.
+    let left = l + partition_rest(&mut prims[l..r], goes_left);
+    (left > 0 && left < n).then(|| Partition {
+        left_count: left,
+        left: RunBounds::of(&prims[..left]),
+        right: RunBounds::of(&prims[left..]),
     })
+}
+
+/// The block length of [`partition_by`].
+const BLOCK: usize = 32;
+
+/// Moves the primitives for which `goes_left` holds to the front and returns how many there are:
+/// every primitive is swapped with the first one of the right side found so far, whichever side it
+/// goes to, and only the cursor moves by the side (Lomuto's scheme without its branch).
+#[inline(always)]
+fn partition_rest(prims: &mut [PrimRef], mut goes_left: impl FnMut(&PrimRef) -> bool) -> usize {
+    let mut left = 0;
+    for i in 0..prims.len() {
+        let is_left = goes_left(&prims[i]);
+        // `left <= i`: the run before `i` holds `left` primitives of the left side, then the right.
+        prims.swap(i, left);
+        left += usize::from(is_left);
+    }
+    left
 }
 
 /// Like [`partition_by`], but from `src` into `dst` (as long), without a branch on the side: every
@@ -158,5 +205,52 @@ pub(crate) fn count_median(prims: &mut [PrimRef], axis: usize) -> Partition {
         left_count: mid,
         left: RunBounds::of(&prims[..mid]),
         right: RunBounds::of(&prims[mid..]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::top_down::prim_refs;
+    use crate::test_rng::TestRng;
+
+    /// Every length around the block sizes, with few, half and most primitives going left: the
+    /// primitives are the same ones afterwards, each on its side, and the bounds are those of the
+    /// sides.
+    #[test]
+    fn partition_by_sends_each_primitive_to_its_side() {
+        let mut rng = TestRng(5);
+        for n in (0..=4 * BLOCK + 3).chain([257, 1000]) {
+            for share in [0.05, 0.5, 0.95] {
+                let boxes = rng.varied_boxes(n);
+                let centroids: Vec<_> = boxes.iter().map(|b| b.centroid()).collect();
+                let goes = |p: &PrimRef| (p.id as f32 * 0.618_034).fract() < share;
+                let mut prims = prim_refs(&boxes, &centroids);
+                let expected_left = prims.iter().filter(|p| goes(p)).count();
+                let partition = partition_by(&mut prims, goes);
+                let mut ids: Vec<u32> = prims.iter().map(|p| p.id).collect();
+                ids.sort_unstable();
+                assert!(ids.iter().copied().eq(0..n as u32), "{n}: a permutation");
+                let Some(partition) = partition else {
+                    assert!(expected_left == 0 || expected_left == n, "{n} {share}");
+                    continue;
+                };
+                let (left, right) = prims.split_at(partition.left_count);
+                assert_eq!(left.len(), expected_left, "{n} {share}");
+                assert!(left.iter().all(goes) && !right.iter().any(goes));
+                for (side, bounds) in [(left, partition.left), (right, partition.right)] {
+                    let of = RunBounds::of(side);
+                    assert_eq!(
+                        (of.min, of.max, of.centroid_min, of.centroid_max),
+                        (
+                            bounds.min,
+                            bounds.max,
+                            bounds.centroid_min,
+                            bounds.centroid_max
+                        )
+                    );
+                }
+            }
+        }
     }
 }

@@ -6,7 +6,6 @@
 //! `2nr - 2` after those. Disjoint slices go to the two threads, the layout depends only on the splits,
 //! and one final depth-first pass closes the gaps that leaves with several primitives leave behind.
 
-use bytemuck::Zeroable;
 use glam::Vec3;
 
 use super::partition::{count_median, Partition};
@@ -62,7 +61,8 @@ pub(crate) fn build<R: SplitRule>(
         bounds: run_bounds(&prims),
         depth: 0,
     };
-    let mut slots = vec![Node::zeroed(); 2 * n - 1];
+    // Zeroed by the allocator (fresh pages need no pass), not by a fill.
+    let mut slots: Vec<Node> = bytemuck::zeroed_vec(2 * n - 1);
     let (root_slot, descendants) = slots.split_at_mut(1);
     let task = Task {
         prims: &mut prims,
