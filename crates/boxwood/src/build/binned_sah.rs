@@ -10,8 +10,8 @@
 //! Axes along which the centroids spread much less than along the widest are neither binned
 //! ([`BINNED_MIN_SPREAD`]) nor swept ([`SMALL_MIN_SPREAD`]): a split there leaves both children about
 //! as wide as the node along the wider axes. Leaving them out saves binning and sorting work and
-//! costs no tree quality on the scanned meshes; on crytek_sponza it even lowers the SAH cost by 5 %,
-//! since a narrow axis whose few bins hide the real plane no longer wins a greedy choice near the root.
+//! raises the SAH cost by under 0.1 % on the scanned meshes; on crytek_sponza it even lowers it by
+//! 4 %, since a narrow axis whose few bins hide the better plane no longer wins a greedy choice.
 
 use glam::{Vec3A, Vec3Swizzles};
 
@@ -190,11 +190,11 @@ impl SplitPlane {
 
 /// The exact sweep of a small node leaves out the axes along which the centroids spread less than
 /// this fraction of the widest.
-const SMALL_MIN_SPREAD: f32 = 0.25;
+const SMALL_MIN_SPREAD: f32 = 0.5;
 
 /// Binned nodes leave out the axes along which the centroids spread less than this fraction of the
 /// widest (as the top-level builder does).
-const BINNED_MIN_SPREAD: f32 = 0.125;
+const BINNED_MIN_SPREAD: f32 = 0.25;
 
 /// Runs at least this long are split by comparing centroids with [`SplitPlane::first_right`].
 const POSITION_TEST_MIN: usize = 64;

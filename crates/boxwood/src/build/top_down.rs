@@ -71,8 +71,9 @@ pub(crate) fn build<R: SplitRule>(
         slots: descendants,
         slot_base: 1,
     };
-    root_slot[0] = subtree(rule, config, &mut R::Scratch::default(), task);
-    let (nodes, depth) = compact(&slots);
+    let (root_node, leaves) = subtree(rule, config, &mut R::Scratch::default(), task);
+    root_slot[0] = root_node;
+    let (nodes, depth) = compact_with_leaves(&slots, leaves);
     let prim_indices = prims.iter().map(|p| p.id).collect();
     Bvh::from_parts_unchecked(nodes, prim_indices, depth)
 }
@@ -116,13 +117,14 @@ struct Task<'a> {
     slot_base: u32,
 }
 
-/// Builds a subtree, writing its descendants into the task's slots, and returns its root node.
+/// Builds a subtree, writing its descendants into the task's slots, and returns its root node and
+/// its number of leaves.
 fn subtree<R: SplitRule>(
     rule: &R,
     config: &BuildConfig,
     scratch: &mut R::Scratch,
     task: Task,
-) -> Node {
+) -> (Node, usize) {
     let Task {
         prims,
         first,
@@ -141,12 +143,12 @@ fn subtree<R: SplitRule>(
     };
     let partition = match decision {
         Decision::Leaf if n <= config.max_leaf_size as usize => {
-            return Node::leaf(&bounds, first, n as u32)
+            return (Node::leaf(&bounds, first, n as u32), 1)
         }
         Decision::Split(p) => p,
         Decision::Leaf | Decision::NoSplit => {
             if n <= config.max_leaf_size as usize {
-                return Node::leaf(&bounds, first, n as u32);
+                return (Node::leaf(&bounds, first, n as u32), 1);
             }
             count_median(prims, node.bounds.centroid_bounds().largest_axis())
         }
@@ -176,7 +178,7 @@ fn subtree<R: SplitRule>(
         slots: right_slots,
         slot_base: slot_base + 2 * nl as u32,
     };
-    let (left, right) = if n >= PARALLEL_SUBTREE_MIN {
+    let ((left, left_leaves), (right, right_leaves)) = if n >= PARALLEL_SUBTREE_MIN {
         // The right half may run on another thread: it gets working memory of its own.
         parallel::join(
             || subtree(rule, config, scratch, left),
@@ -190,13 +192,21 @@ fn subtree<R: SplitRule>(
     };
     pair[0] = left;
     pair[1] = right;
-    Node::interior(&bounds, slot_base)
+    (
+        Node::interior(&bounds, slot_base),
+        left_leaves + right_leaves,
+    )
 }
 
 /// Renumbers a slot array (root in slot 0, gaps allowed) depth-first into a dense one; returns it and
 /// the tree depth.
 pub(crate) fn compact(slots: &[Node]) -> (Vec<Node>, u32) {
-    let leaves = slots.iter().filter(|n| n.is_leaf()).count();
+    compact_with_leaves(slots, slots.iter().filter(|n| n.is_leaf()).count())
+}
+
+/// [`compact`] of a tree known to have `leaves` leaves: no pass over every slot to count them (the
+/// gaps included, which a fresh build has never touched).
+fn compact_with_leaves(slots: &[Node], leaves: usize) -> (Vec<Node>, u32) {
     let mut nodes = Vec::with_capacity(2 * leaves - 1);
     nodes.push(slots[0]);
     let mut stack = vec![(0usize, 0usize, 0u32)];
