@@ -12,7 +12,7 @@ use crate::Error;
 /// |---|---|---|---|
 /// | `Fast` | LBVH | about a third of `Balanced` | lowest (SAH cost about 20 % above `Balanced`) |
 /// | `Balanced` | binned SAH | the reference | the reference |
-/// | `High` | binned SAH, then reinsertion | 2 to 4 times `Balanced` | best (lowest SAH cost; 19 % below `Balanced` on crytek_sponza, under 1 % on scanned meshes) |
+/// | `High` | binned SAH, then reinsertion | 2 to 4 times `Balanced` | best (lowest SAH cost; 17 % below `Balanced` on crytek_sponza, under 1 % on scanned meshes) |
 ///
 /// `docs/BENCHMARKS.md` has the measured figures per mesh.
 ///
