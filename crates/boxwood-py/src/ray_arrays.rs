@@ -20,8 +20,11 @@ impl<'py> Rows<'py> {
     fn new(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Self> {
         if let Ok(array) = obj.cast::<PyArray2<f32>>() {
             if array.is_c_contiguous() && array.shape()[1] == 3 {
+                // Borrowed only when numpy gives the flat slice, so `flat` never falls back.
                 if let Ok(view) = array.try_readonly() {
-                    return Ok(Rows::Borrowed(view));
+                    if view.as_slice().is_ok() {
+                        return Ok(Rows::Borrowed(view));
+                    }
                 }
             }
         }
@@ -33,7 +36,7 @@ impl<'py> Rows<'py> {
 
     fn flat(&self) -> &[f32] {
         match self {
-            // C-contiguous was checked when the view was taken, and a read-only borrow keeps it so.
+            // `new` checked that the slice exists, and the read-only borrow keeps the array as it was.
             Rows::Borrowed(view) => view.as_slice().unwrap_or(&[]),
             Rows::Copied(values) => values,
         }
