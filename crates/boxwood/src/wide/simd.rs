@@ -69,11 +69,12 @@ impl SimdPath {
         Self::ALL.into_iter().filter(|p| p.is_available()).collect()
     }
 
-    /// The path used unless one is forced: AVX2 where available (AVX-512 was not measurably faster
-    /// on the loaded development machine, and can lower the clock; see docs/BENCHMARKS.md), else
-    /// SSE, else scalar.
+    /// The path used unless one is forced: the widest this CPU has. AVX-512 here means AVX-512VL on
+    /// 256-bit registers (mask compares and 32 registers, so the traversal keeps the ray in registers;
+    /// 4-6 % faster than AVX2 on incoherent occlusion and primary rays, see docs/BENCHMARKS.md), and no
+    /// 512-bit operation, which some CPUs lower their clock for.
     pub fn detect() -> SimdPath {
-        [SimdPath::Avx2, SimdPath::Sse]
+        [SimdPath::Avx512, SimdPath::Avx2, SimdPath::Sse]
             .into_iter()
             .find(|p| p.is_available())
             .unwrap_or(SimdPath::Scalar)

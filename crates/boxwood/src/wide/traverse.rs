@@ -104,8 +104,9 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
 /// children of a node are visited nearest first (one to three hit children, the common cases, are
 /// ordered in registers; more are sorted on the stack) and entries beyond the limit are dropped. Without
 /// it (any-hit queries, whose limit never shrinks) no distances are kept, as in Embree's occlusion
-/// traversal, since any hit ends the search wherever it lies: a hit leaf is visited before its interior
-/// siblings, the rest in lane order.
+/// traversal, since any hit ends the search wherever it lies: the hit children are visited in reverse
+/// lane order, as Embree does (visiting hit leaves first instead needed 11 % more node visits and 13 %
+/// more instructions per occlusion ray on crytek_sponza, with a branch that mispredicts).
 ///
 /// # Safety
 /// The CPU must support `S`; `nodes` must not be empty and the ray must be valid ([`Ray::is_valid`]).
@@ -135,6 +136,10 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                 debug_assert!((cur.node as usize) < nodes.len());
                 // SAFETY: the collapse only writes child indices of nodes and blocks that exist.
                 let n = unsafe { nodes.get_unchecked(cur.node as usize) };
+                // The children's references lie in the node's last cache line, which the test does not
+                // read: asked for now, it arrives with the boxes rather than after the test (a tenth of
+                // the samples of an occlusion ray on dragon waited for it).
+                prefetch_at(&n.child);
                 let (mut mask, t_near) = test_node::<S, W>(n, &node_ray, t_max_lanes);
                 if mask != 0 {
                     let child = |lane: u32, t_near: f32| Entry {
@@ -150,18 +155,11 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                         stack.push(e);
                     };
                     if !NEAREST_FIRST {
-                        // A hit leaf is visited before the hit interior children: it may end the
-                        // search at once, where a subtree costs node tests before its first leaf.
                         cur = child(mask.trailing_zeros(), f32::NEG_INFINITY);
                         mask &= mask - 1;
                         while mask != 0 {
-                            let e = child(mask.trailing_zeros(), f32::NEG_INFINITY);
-                            if e.count != 0 && cur.count == 0 {
-                                push(stack, cur);
-                                cur = e;
-                            } else {
-                                push(stack, e);
-                            }
+                            push(stack, cur);
+                            cur = child(mask.trailing_zeros(), f32::NEG_INFINITY);
                             mask &= mask - 1;
                         }
                         continue;
