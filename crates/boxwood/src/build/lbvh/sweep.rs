@@ -21,6 +21,7 @@
 
 use super::{delta, half_area};
 use crate::build::BuildConfig;
+use crate::prefetch::prefetch_at;
 use crate::{parallel, Aabb, Node};
 
 /// Ranges of at most this many primitives are swept by one thread.
@@ -28,8 +29,8 @@ const SWEEP_MAX: usize = 1 << 15;
 // Split ranges are never leaves: leaves hold at most 255 primitives.
 const _: () = assert!(SWEEP_MAX > 255);
 
-/// Boxes gathered at a time by a sweep.
-const GATHER_BLOCK: usize = 256;
+/// How many primitives ahead of its work a sweep asks for their boxes.
+const PREFETCH_AHEAD: usize = 16;
 
 /// [`Open::children`] of a leaf.
 const NO_CHILDREN: u32 = u32::MAX;
@@ -281,18 +282,20 @@ impl Sweep<'_> {
         // Prefix lengths rise strictly up the stack, and there are at most 96 of them (code and position bits).
         let mut stack: Vec<Open> = Vec::with_capacity(100);
         let mut written = 0;
-        // The boxes are read in sorted order, that is at random: a block at a time, by a loop with
-        // nothing else to wait for, so that many of those reads are in flight at once.
-        let mut block = [Aabb::EMPTY; GATHER_BLOCK];
-        let mut block_lo = hi + 1;
         for i in (lo..=hi).rev() {
-            if i < block_lo {
-                block_lo = i.saturating_sub(GATHER_BLOCK - 1).max(lo);
-                for (b, &p) in block.iter_mut().zip(&self.prim_indices[block_lo..=i]) {
-                    *b = self.boxes[p as usize];
-                }
+            // The boxes are read in sorted order, that is at random: each asked for well ahead, so
+            // that the reads overlap the work on the primitives in between.
+            if i >= lo + PREFETCH_AHEAD {
+                let ahead = self.prim_indices[i - PREFETCH_AHEAD] as usize;
+                let at = self.boxes.as_ptr().wrapping_add(ahead);
+                prefetch_at(at);
+                // Its last byte, which may lie on the next cache line.
+                prefetch_at(
+                    at.cast::<u8>()
+                        .wrapping_add(std::mem::size_of::<Aabb>() - 1),
+                );
             }
-            let bounds = block[i - block_lo];
+            let bounds = self.boxes[self.prim_indices[i] as usize];
             let mut left = Open {
                 bounds,
                 first: i as u32,
