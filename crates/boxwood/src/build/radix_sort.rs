@@ -1,15 +1,15 @@
 //! Stable radix sort of codes, giving the permutation that sorts them.
 //!
-//! 8 bits a digit, starting at the highest bit that varies. The first pass runs over the whole array
-//! in parallel chunks: each chunk orders its own codes by the top digit into its own part of a scratch
-//! array, so no two threads write the same slice. Each of the up to 256 buckets (in parallel with the
-//! `parallel` feature) then takes its pieces from every chunk, in chunk order, which keeps the input
-//! order of equal codes, and sorts them by the next three digits least-significant first
-//! ([`Scratch::sort_below`]): the histograms of all three in one read, a digit the same for every code
-//! of the bucket skipped, the passes on data that stays in cache. That leaves runs equal in the top 32
-//! varying bits, mostly one or two codes long on a mesh, each finished by insertion sort, or by further
-//! MSD passes where a run is long. Every step is stable, and the codes come in index order, so the
-//! result is the unique order of `(code, index)` whatever the number of threads.
+//! Most-significant digit first, 8 bits a pass, starting at the highest bit that varies. The first pass
+//! runs over the whole array in parallel chunks: each chunk orders its own codes by the top digit
+//! into its own part of a scratch array, so no two threads write the same slice. Each of the up to
+//! 256 buckets then moves its pieces from every chunk (in chunk order, which keeps the input order
+//! of equal codes) straight to their final place by the next digit, and each run of codes equal in both
+//! digits is sorted there by further MSD passes, small enough to stay in cache (in parallel over
+//! buckets with the `parallel` feature). A digit that is the same for every
+//! code of a bucket is skipped, a bucket of equal codes is done, and small buckets are finished by
+//! insertion sort. Every step is stable, and the codes come in index order, so the result is the
+//! unique order of `(code, index)` whatever the number of threads.
 //!
 //! Codes and indices are kept in two arrays (12 bytes a pair, not a padded 16-byte struct): the first
 //! pass is bound by memory traffic, and on this kind of machine by the first touch of fresh pages.
@@ -19,12 +19,6 @@ const BUCKETS: usize = 1 << DIGIT_BITS;
 
 /// Below this many codes insertion sort beats a histogram pass.
 const SMALL: usize = 32;
-
-/// Digits below the first pass's that the LSD passes within one of its buckets sort (see
-/// [`Scratch::sort_below`]): with the first digit, the top 32 varying bits.
-const WINDOW_DIGITS: usize = 3;
-// `Scratch::sort_below` histograms the three digits by name.
-const _: () = assert!(WINDOW_DIGITS == 3);
 
 /// Codes per chunk of the first pass.
 const CHUNK: usize = 1 << 16;
@@ -137,11 +131,26 @@ pub(crate) fn sort_into(
             })
         };
         if bc.len() <= SMALL || shift < DIGIT_BITS {
-            concatenate(pieces(), bc, bi);
+            let mut at = 0;
+            for (codes, indices) in pieces() {
+                bc[at..at + codes.len()].copy_from_slice(codes);
+                bi[at..at + codes.len()].copy_from_slice(indices);
+                at += codes.len();
+            }
             scratch.sort(bc, bi);
             return;
         }
-        scratch.sort_below(pieces(), shift, bc, bi);
+        // The pieces go straight to their place by the next digit (no gathering first); each run of
+        // codes equal in both digits is then sorted on in place.
+        let hist = distribute(pieces(), shift - DIGIT_BITS, bc, bi);
+        let mut start = 0;
+        for &count in &hist {
+            let end = start + count as usize;
+            if count > 1 {
+                scratch.sort(&mut bc[start..end], &mut bi[start..end]);
+            }
+            start = end;
+        }
     };
     #[cfg(feature = "parallel")]
     {
@@ -227,19 +236,7 @@ fn distribute<'a>(
             hist[digit(x, shift)] += 1;
         }
     }
-    scatter(pieces, shift, &hist, out_codes, out_indices);
-    hist
-}
-
-/// [`distribute`] with the histogram `hist` of the digit already known.
-fn scatter<'a>(
-    pieces: impl Iterator<Item = (&'a [u64], &'a [u32])>,
-    shift: u32,
-    hist: &[u32; BUCKETS],
-    out_codes: &mut [u64],
-    out_indices: &mut [u32],
-) {
-    let mut offsets = exclusive_sums(hist);
+    let mut offsets = exclusive_sums(&hist);
     for (codes, indices) in pieces {
         for (&x, &i) in codes.iter().zip(indices) {
             let o = &mut offsets[digit(x, shift)];
@@ -248,20 +245,7 @@ fn scatter<'a>(
             *o += 1;
         }
     }
-}
-
-/// The pairs of `pieces`, one after the other, into `out_codes, out_indices`.
-fn concatenate<'a>(
-    pieces: impl Iterator<Item = (&'a [u64], &'a [u32])>,
-    out_codes: &mut [u64],
-    out_indices: &mut [u32],
-) {
-    let mut at = 0;
-    for (codes, indices) in pieces {
-        out_codes[at..at + codes.len()].copy_from_slice(codes);
-        out_indices[at..at + codes.len()].copy_from_slice(indices);
-        at += codes.len();
-    }
+    hist
 }
 
 fn exclusive_sums(hist: &[u32; BUCKETS]) -> [u32; BUCKETS] {
@@ -282,87 +266,6 @@ struct Scratch {
 }
 
 impl Scratch {
-    /// Sorts the pairs of `pieces` (in input order, every code equal in the bits from `top` up) into
-    /// `codes, indices` (as long as all pieces together), stably.
-    ///
-    /// LSD passes over the [`WINDOW_DIGITS`] digits below `top` (histograms of all of them in one
-    /// read, passes over a digit equal for every pair skipped), which leave the pairs in order but
-    /// for runs equal in all those bits, in input order; each such run is then sorted on by its lower
-    /// bits. A bucket of the first pass is small enough to stay in cache, and its runs are short.
-    fn sort_below<'a>(
-        &mut self,
-        pieces: impl Iterator<Item = (&'a [u64], &'a [u32])> + Clone,
-        top: u32,
-        codes: &mut [u64],
-        indices: &mut [u32],
-    ) {
-        let n = codes.len();
-        let low = top.saturating_sub(WINDOW_DIGITS as u32 * DIGIT_BITS);
-        let shifts: [u32; WINDOW_DIGITS] = std::array::from_fn(|k| low + k as u32 * DIGIT_BITS);
-        let mut hists = [[0u32; BUCKETS]; WINDOW_DIGITS];
-        let mut some_code = None;
-        for (piece, _) in pieces.clone() {
-            some_code = some_code.or(piece.first().copied());
-            for &x in piece {
-                // Constant shifts from `low`: fewer instructions than three variable ones.
-                let window = x >> low;
-                hists[0][digit(window, 0)] += 1;
-                hists[1][digit(window, DIGIT_BITS)] += 1;
-                hists[2][digit(window, 2 * DIGIT_BITS)] += 1;
-            }
-        }
-        let Some(some_code) = some_code else {
-            return;
-        };
-        let active: Vec<usize> = (0..WINDOW_DIGITS)
-            .filter(|&k| hists[k][digit(some_code, shifts[k])] as usize != n)
-            .collect();
-        self.codes.resize(n, 0);
-        self.indices.resize(n, 0);
-        let (scratch_codes, scratch_indices) = (&mut self.codes[..n], &mut self.indices[..n]);
-        // The passes alternate between the output and the scratch arrays, ending in the output.
-        match active.split_first() {
-            None => concatenate(pieces, codes, indices),
-            Some((&first, rest)) => {
-                let mut in_output = active.len() % 2 == 1;
-                if in_output {
-                    scatter(pieces, shifts[first], &hists[first], codes, indices);
-                } else {
-                    scatter(
-                        pieces,
-                        shifts[first],
-                        &hists[first],
-                        scratch_codes,
-                        scratch_indices,
-                    );
-                }
-                for &k in rest {
-                    if in_output {
-                        let src = std::iter::once((&*codes, &*indices));
-                        scatter(src, shifts[k], &hists[k], scratch_codes, scratch_indices);
-                    } else {
-                        let src = std::iter::once((&*scratch_codes, &*scratch_indices));
-                        scatter(src, shifts[k], &hists[k], codes, indices);
-                    }
-                    in_output = !in_output;
-                }
-            }
-        }
-        if low == 0 {
-            return;
-        }
-        // The runs still equal from `low` up, each sorted on by the bits below.
-        let mut start = 0;
-        for k in 1..=n {
-            if k == n || (codes[k] ^ codes[k - 1]) >> low != 0 {
-                if k - start > 1 {
-                    self.sort(&mut codes[start..k], &mut indices[start..k]);
-                }
-                start = k;
-            }
-        }
-    }
-
     /// Sorts the pairs `(codes[k], indices[k])` by code, stably.
     fn sort(&mut self, codes: &mut [u64], indices: &mut [u32]) {
         if codes.len() <= SMALL {
@@ -462,18 +365,7 @@ mod tests {
             check(vec![42; n]);
             check((0..n as u64).rev().collect());
             check((0..n).map(|_| s.next_u64()).collect()); // top bit too
-                                                           // Long runs equal in the top 32 varying bits, which differ only below them.
-            check(
-                (0..n)
-                    .map(|i| ((i as u64 % 3) << 61) | (s.next_u64() % 1000))
-                    .collect(),
-            );
-            check(
-                (0..n)
-                    .map(|_| (s.next_u64() >> 1) & !((1 << 28) - 1) | (s.next_u64() % 4) << 20)
-                    .collect(),
-            );
-            // One huge bucket and a few stragglers: skewed input.
+                                                           // One huge bucket and a few stragglers: skewed input.
             check(
                 (0..n)
                     .map(|i| {
