@@ -463,14 +463,7 @@ impl SplitRule for BinnedSah {
             if worth_a_leaf(split.cost) {
                 return Decision::Leaf;
             }
-            split.apply(prims, &mut scratch.prims);
-            let left_count = split.left_count;
-            let (left, right) = prims.split_at(left_count);
-            return Decision::Split(Partition {
-                left_count,
-                left: RunBounds::of(left),
-                right: RunBounds::of(right),
-            });
+            return Decision::Split(split.apply(prims, &mut scratch.prims));
         }
         let Some(split) = BinnedSplit::find(
             prims,

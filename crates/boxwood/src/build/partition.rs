@@ -208,6 +208,24 @@ pub(crate) fn count_median(prims: &mut [PrimRef], axis: usize) -> Partition {
     }
 }
 
+/// The bounds `partition` gives are those of the two sides of `prims`.
+#[cfg(test)]
+pub(crate) fn assert_bounds_of_sides(prims: &[PrimRef], partition: &Partition) {
+    let (left, right) = prims.split_at(partition.left_count);
+    for (side, bounds) in [(left, partition.left), (right, partition.right)] {
+        let of = RunBounds::of(side);
+        assert_eq!(
+            (of.min, of.max, of.centroid_min, of.centroid_max),
+            (
+                bounds.min,
+                bounds.max,
+                bounds.centroid_min,
+                bounds.centroid_max
+            )
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -238,18 +256,7 @@ mod tests {
                 let (left, right) = prims.split_at(partition.left_count);
                 assert_eq!(left.len(), expected_left, "{n} {share}");
                 assert!(left.iter().all(goes) && !right.iter().any(goes));
-                for (side, bounds) in [(left, partition.left), (right, partition.right)] {
-                    let of = RunBounds::of(side);
-                    assert_eq!(
-                        (of.min, of.max, of.centroid_min, of.centroid_max),
-                        (
-                            bounds.min,
-                            bounds.max,
-                            bounds.centroid_min,
-                            bounds.centroid_max
-                        )
-                    );
-                }
+                assert_bounds_of_sides(&prims, &partition);
             }
         }
     }

@@ -7,7 +7,8 @@
 //! which at these sizes costs more than the network's extra comparisons.
 
 use super::binned_sah::{Bin, MAX_BINS};
-use super::prim_ref::PrimRef;
+use super::partition::Partition;
+use super::prim_ref::{PrimRef, RunBounds};
 
 /// The best split found: along `axis`, the first `left_count` primitives in centroid order, at `cost`
 /// (half area times primitive count).
@@ -18,11 +19,28 @@ pub(crate) struct SmallSplit {
 }
 
 impl SmallSplit {
-    /// Reorders `prims` along the split's axis (using `spare` as room), ready to cut at `left_count`.
-    pub fn apply(&self, prims: &mut [PrimRef], spare: &mut Vec<PrimRef>) {
+    /// Reorders `prims` along the split's axis (using `spare` as room) and cuts them at `left_count`;
+    /// the bounds of both sides are grown on the way.
+    pub fn apply(&self, prims: &mut [PrimRef], spare: &mut Vec<PrimRef>) -> Partition {
+        let (mut left, mut right) = (RunBounds::EMPTY, RunBounds::EMPTY);
+        let order = &self.order[..prims.len()];
         spare.clear();
-        spare.extend(self.order[..prims.len()].iter().map(|&k| prims[k as usize]));
+        spare.extend(order[..self.left_count].iter().map(|&k| {
+            let p = prims[k as usize];
+            left.grow(&p);
+            p
+        }));
+        spare.extend(order[self.left_count..].iter().map(|&k| {
+            let p = prims[k as usize];
+            right.grow(&p);
+            p
+        }));
         prims.copy_from_slice(spare);
+        Partition {
+            left_count: self.left_count,
+            left,
+            right,
+        }
     }
 }
 
@@ -67,19 +85,25 @@ pub(crate) fn best_split(prims: &[PrimRef], axes: u8) -> SmallSplit {
     if n == 2 {
         return pair_split(prims);
     }
-    let balance = |k: usize| k.abs_diff(n / 2);
     let mut right_area = [0.0f32; MAX_BINS];
-    let mut identity = [0u8; MAX_BINS];
-    for (k, o) in identity[..n].iter_mut().enumerate() {
+    // `orders[0]` is the given order, `orders[1 + axis]` the order along `axis`.
+    let mut orders = [[0u8; MAX_BINS]; 4];
+    for (k, o) in orders[0][..n].iter_mut().enumerate() {
         *o = k as u8;
     }
-    // Costs that overflow to infinity (boxes near f32::MAX) never win: the count median in the given
-    // order remains.
-    let mut best = SmallSplit {
-        left_count: n / 2,
-        cost: f32::INFINITY,
-        order: identity,
+    // Every candidate is one integer, the least wins, so the choice takes no branch (which position
+    // wins is unpredictable): the cost's bits (costs are never negative, so their bits order as the
+    // costs do, with NaN above infinity), then the distance from the count median (equal costs go to
+    // the more balanced split), then the order and the position (the earlier wins a tie). Costs that
+    // overflow to infinity (boxes near f32::MAX) never win: the count median in the given order
+    // remains.
+    let candidate = |cost: f32, order: usize, i: usize| {
+        u64::from(cost.to_bits()) << 32
+            | (i.abs_diff(n / 2) as u64) << 16
+            | (order as u64) << 8
+            | i as u64
     };
+    let mut best = candidate(f32::INFINITY, 0, n / 2);
     for axis in (0..3).filter(|a| axes >> a & 1 == 1) {
         // Sort (centroid, position) pairs as integers: the float's bits made order-preserving in the
         // high half, the position in the low half.
@@ -88,7 +112,7 @@ pub(crate) fn best_split(prims: &[PrimRef], axes: u8) -> SmallSplit {
             *key = (sortable_bits(prims[k].centroid[axis]) as u64) << 32 | k as u64;
         }
         sort_keys(&mut keys, n);
-        let mut order = identity;
+        let order = &mut orders[1 + axis];
         for (o, key) in order[..n].iter_mut().zip(&keys) {
             *o = *key as u8;
         }
@@ -98,29 +122,18 @@ pub(crate) fn best_split(prims: &[PrimRef], axes: u8) -> SmallSplit {
             acc.add(prim(i));
             right_area[i] = acc.half_area();
         }
-        // The axis's best position, chosen without a branch: which position wins is unpredictable.
-        let better = |cost: f32, i: usize, (best_cost, best_i): (f32, usize)| {
-            // `|` and `&` rather than `||` and `&&`: no branches.
-            (cost < best_cost) | ((cost == best_cost) & (balance(i) < balance(best_i)))
-        };
-        let mut axis_best = (f32::INFINITY, n / 2);
         let mut left = Bin::EMPTY;
         for (i, right) in right_area.iter().enumerate().take(n).skip(1) {
             left.add(prim(i - 1));
             let cost = left.half_area() * i as f32 + right * (n - i) as f32;
-            let take = better(cost, i, axis_best);
-            axis_best.0 = if take { cost } else { axis_best.0 };
-            axis_best.1 = if take { i } else { axis_best.1 };
-        }
-        if better(axis_best.0, axis_best.1, (best.cost, best.left_count)) {
-            best = SmallSplit {
-                left_count: axis_best.1,
-                cost: axis_best.0,
-                order,
-            };
+            best = best.min(candidate(cost, 1 + axis, i));
         }
     }
-    best
+    SmallSplit {
+        left_count: (best & 0xff) as usize,
+        cost: f32::from_bits((best >> 32) as u32),
+        order: orders[(best >> 8 & 0xff) as usize],
+    }
 }
 
 /// Applies a list of comparators `(a, b)` to an array of keys: each leaves the smaller key at `a`.
@@ -168,6 +181,58 @@ mod tests {
             sort_keys(&mut keys, n);
             let ones = keys[..n].iter().map(|k| k >> 32).collect::<Vec<_>>();
             assert!(ones.is_sorted(), "{n}: {bits:b}");
+        }
+    }
+
+    /// The sweep's choice, written the plain way: every axis of `axes` in a stable sort by centroid,
+    /// every position; the least cost wins, then the more balanced split, then the earlier axis and
+    /// position; the count median in the given order when every cost is infinite.
+    fn reference_split(prims: &[PrimRef], axes: u8) -> (usize, f32, Vec<u32>) {
+        let n = prims.len();
+        let mut best = (n / 2, f32::INFINITY, prims.iter().map(|p| p.id).collect());
+        for axis in (0..3).filter(|a| axes >> a & 1 == 1) {
+            let mut sorted = prims.to_vec();
+            sorted.sort_by(|a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
+            for i in 1..n {
+                let (mut left, mut right) = (Bin::EMPTY, Bin::EMPTY);
+                sorted[..i].iter().for_each(|p| left.add(p));
+                sorted[i..].iter().rev().for_each(|p| right.add(p));
+                let cost = left.half_area() * i as f32 + right.half_area() * (n - i) as f32;
+                let balance = |k: usize| k.abs_diff(n / 2);
+                if cost < best.1 || (cost == best.1 && balance(i) < balance(best.0)) {
+                    best = (i, cost, sorted.iter().map(|p| p.id).collect());
+                }
+            }
+        }
+        best
+    }
+
+    /// Random boxes, some of them repeated so that centroids and costs tie: the sweep makes the
+    /// plain choice, and `apply` cuts the reordered run with the bounds of its sides.
+    #[test]
+    fn the_sweep_makes_the_plain_choice() {
+        let mut rng = TestRng(3);
+        for round in 0..400 {
+            let n = 3 + round % 14;
+            let mut boxes = rng.varied_boxes(n);
+            if round % 3 == 0 {
+                for k in (1..n).step_by(2) {
+                    boxes[k] = boxes[k - 1];
+                }
+            }
+            let centroids: Vec<_> = boxes.iter().map(|b| b.centroid()).collect();
+            let mut prims = crate::build::top_down::prim_refs(&boxes, &centroids);
+            let axes = 1 + (round % 7) as u8;
+            let split = best_split(&prims, axes);
+            let (left_count, cost, ids) = reference_split(&prims, axes);
+            assert_eq!(
+                (split.left_count, split.cost),
+                (left_count, cost),
+                "{round}"
+            );
+            let partition = split.apply(&mut prims, &mut Vec::new());
+            assert!(prims.iter().map(|p| p.id).eq(ids), "{round}: the order");
+            crate::build::partition::assert_bounds_of_sides(&prims, &partition);
         }
     }
 

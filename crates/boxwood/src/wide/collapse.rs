@@ -18,7 +18,7 @@ use glam::Vec3;
 
 use super::node::WideNode;
 use super::packet::TriPacket;
-use crate::parallel::join;
+use crate::parallel::{join, map_indices};
 use crate::{Bvh, TriangleMesh};
 
 /// SAH weight of one wide-node test.
@@ -31,6 +31,8 @@ const MAX_LEAF_BLOCKS: usize = 2;
 /// below them, and in subtrees of fewer than [`MIN_PARALLEL_BLOCKS`] blocks, the work is sequential.
 const PARALLEL_LEVELS: u32 = 12;
 const MIN_PARALLEL_BLOCKS: u32 = 1024;
+/// Elements per task of the parallel first writes of the outputs.
+const INIT_CHUNK: usize = 8192;
 
 /// A wide tree: nodes (root first), triangle blocks, and depth (edges from the root to the deepest node).
 pub(crate) struct Collapsed<const W: usize, const P: usize> {
@@ -52,10 +54,11 @@ struct Decision {
     nodes_below: u32,
 }
 
-/// One [`Decision`] per binary node. Subtrees are planned in parallel, each writing only its own nodes'
-/// slots, so the slots are atomics (plain loads and stores on x86-64) rather than a locked array.
+/// One [`Decision`] per binary node, and its half area. Subtrees are planned in parallel, each writing
+/// only its own nodes' slots, so the slots are atomics (plain loads and stores on x86-64) rather than a
+/// locked array.
 struct Plan {
-    slots: Vec<[AtomicU32; 4]>,
+    slots: Vec<[AtomicU32; 5]>,
 }
 
 /// The high bit of the blocks slot holds `as_leaf` (a tree has fewer than 2^31 blocks: `u32` prim ids).
@@ -63,7 +66,7 @@ const LEAF_BIT: u32 = 1 << 31;
 
 impl Plan {
     fn get(&self, node: usize) -> Decision {
-        let [cost, prims, blocks, nodes_below] = self.slots[node]
+        let [cost, prims, blocks, nodes_below, _] = self.slots[node]
             .each_ref()
             .map(|s| s.load(Ordering::Relaxed));
         Decision {
@@ -75,19 +78,26 @@ impl Plan {
         }
     }
 
-    fn set(&self, node: usize, d: Decision) {
+    /// Records the decision for `node`, whose half area is `area`.
+    fn set(&self, node: usize, d: Decision, area: f32) {
         let blocks = d.blocks | if d.as_leaf { LEAF_BIT } else { 0 };
-        for (slot, value) in
-            self.slots[node]
-                .iter()
-                .zip([d.cost.to_bits(), d.prims, blocks, d.nodes_below])
-        {
+        let values = [
+            d.cost.to_bits(),
+            d.prims,
+            blocks,
+            d.nodes_below,
+            area.to_bits(),
+        ];
+        for (slot, value) in self.slots[node].iter().zip(values) {
             slot.store(value, Ordering::Relaxed);
         }
     }
 
-    fn is_leaf(&self, node: usize) -> bool {
-        self.slots[node][2].load(Ordering::Relaxed) & LEAF_BIT != 0
+    /// The half area of a decided node that a wide node can open (not a leaf), `None` for a leaf.
+    fn openable_area(&self, node: usize) -> Option<f32> {
+        let [.., blocks, _, area] = &self.slots[node];
+        (blocks.load(Ordering::Relaxed) & LEAF_BIT == 0)
+            .then(|| f32::from_bits(area.load(Ordering::Relaxed)))
     }
 
     /// The binary nodes a wide node over `node` gets as children: start with its two children, then open
@@ -98,7 +108,7 @@ impl Plan {
         let mut set = [0usize; W];
         // Each child's area when it can be opened, `None` for a leaf: computed once per child.
         let mut openable = [None; W];
-        let entry = |c: usize| (!self.is_leaf(c)).then(|| half_area(bvh, c));
+        let entry = |c: usize| self.openable_area(c);
         (set[0], set[1]) = (first, first + 1);
         (openable[0], openable[1]) = (entry(first), entry(first + 1));
         let mut len = 2;
@@ -134,36 +144,32 @@ fn leaf_cost<const P: usize>(area: f32, prims: u32) -> f32 {
 fn decide<const W: usize, const P: usize>(plan: &Plan, bvh: &Bvh, node: usize) {
     let n = &bvh.nodes()[node];
     let area = half_area(bvh, node);
+    let leaf = |prims: u32| Decision {
+        cost: leaf_cost::<P>(area, prims),
+        prims,
+        as_leaf: true,
+        blocks: (prims as usize).div_ceil(P) as u32,
+        nodes_below: 0,
+    };
     if n.is_leaf() {
-        let blocks = (n.count as usize).div_ceil(P) as u32;
-        let cost = leaf_cost::<P>(area, n.count);
-        plan.set(
-            node,
-            Decision {
-                cost,
-                prims: n.count,
-                as_leaf: true,
-                blocks,
-                nodes_below: 0,
-            },
-        );
+        plan.set(node, leaf(n.count), area);
         return;
     }
     let first = n.first as usize;
     let prims = plan.get(first).prims + plan.get(first + 1).prims;
+    // One block costs its area, which no wide node over the subtree undercuts (it costs that area, at
+    // a node cost no lower, and its lanes on top): the comparison below would choose the leaf, so the
+    // opening is not worked out.
+    if prims as usize <= P && BLOCK_COST <= NODE_COST {
+        plan.set(node, leaf(prims), area);
+        return;
+    }
     let (children, len) = plan.children::<W>(bvh, node);
     let lanes = children[..len].iter().map(|&c| plan.get(c));
     let wide = area * NODE_COST + lanes.clone().map(|d| d.cost).sum::<f32>();
     let as_leaf = prims as usize <= MAX_LEAF_BLOCKS * P && leaf_cost::<P>(area, prims) <= wide;
     let decision = if as_leaf {
-        let blocks = (prims as usize).div_ceil(P) as u32;
-        Decision {
-            cost: leaf_cost::<P>(area, prims),
-            prims,
-            as_leaf,
-            blocks,
-            nodes_below: 0,
-        }
+        leaf(prims)
     } else {
         Decision {
             cost: wide,
@@ -176,7 +182,7 @@ fn decide<const W: usize, const P: usize>(plan: &Plan, bvh: &Bvh, node: usize) {
                 .sum(),
         }
     };
-    plan.set(node, decision);
+    plan.set(node, decision, area);
 }
 
 /// Decides every node of the subtree at `root`, children before parents: in parallel near the root
@@ -385,14 +391,18 @@ pub(crate) fn collapse<const W: usize, const P: usize>(
             depth: 0,
         };
     }
+    // The outputs are tens of megabytes: first written by both threads, which share the page faults.
     let plan = Plan {
-        slots: (0..bvh.nodes().len()).map(|_| Default::default()).collect(),
+        slots: map_indices(bvh.nodes().len(), INIT_CHUNK, |_| Default::default()),
     };
     plan_subtree::<W, P>(&plan, bvh, 0, 0);
     let c = Collapser::<W, P> { bvh, mesh, plan };
     let root = c.plan.get(0);
-    let mut packets = vec![TriPacket::pack(&[]); root.blocks as usize];
-    let mut nodes = vec![WideNode::empty(); 1 + root.nodes_below as usize];
+    let empty_packet = TriPacket::pack(&[]);
+    let mut packets = map_indices(root.blocks as usize, INIT_CHUNK, |_| empty_packet);
+    let mut nodes = map_indices(1 + root.nodes_below as usize, INIT_CHUNK, |_| {
+        WideNode::empty()
+    });
     if root.as_leaf {
         c.pack_leaf(0, &mut packets);
         nodes[0].set(0, &bvh.nodes()[0].bounds(), 0, root.blocks);
