@@ -7,6 +7,7 @@
 use std::marker::PhantomData;
 use std::mem::MaybeUninit;
 
+use super::lanes::Simd;
 use crate::query::Entry;
 
 /// Entries held without allocating: enough for a BVH8 of depth 18 or a BVH4 of depth 42.
@@ -56,33 +57,41 @@ impl WideStack<'_> {
         Some(unsafe { self.base.add(self.len).read() })
     }
 
+    /// Pushes the entries of the lanes in `hits` (`entry(lane)`, whose distance is `t[lane]`, the
+    /// value of that lane of `t_lanes`) so that they pop nearest first, equal distances the higher lane
+    /// first: the order that pushing them in lane order and sorting the top by decreasing distance
+    /// with a stable sort gives. Each entry is written straight to its place, the number of the others
+    /// that lie farther (or as far, in a lower lane), so no branch depends on the distances (the
+    /// insertion sort this replaces mispredicted about two branches per closest-hit ray on
+    /// crytek_sponza).
+    ///
+    /// # Safety
+    /// The CPU must support `S`; the stack must have room for `hits.count_ones()` entries more.
     #[inline(always)]
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// Sorts the entries from position `from` to the top by decreasing `t_near`, so the nearest pops
-    /// first (insertion sort: a wide node pushes at most a few).
-    #[inline(always)]
-    pub fn sort_top_nearest_last(&mut self, from: usize) {
-        debug_assert!(from <= self.len);
-        for i in from + 1..self.len {
-            // SAFETY: the entries `from .. len` were written by `push`.
-            unsafe {
-                let e = self.base.add(i).read();
-                let mut j = i;
-                while j > from && (*self.base.add(j - 1)).t_near < e.t_near {
-                    self.base.add(j).write(self.base.add(j - 1).read());
-                    j -= 1;
-                }
-                self.base.add(j).write(e);
-            }
+    pub unsafe fn push_nearest_last<S: Simd<W>, const W: usize>(
+        &mut self,
+        hits: u32,
+        t_lanes: S::F,
+        t: &[f32; W],
+        mut entry: impl FnMut(u32) -> Entry,
+    ) {
+        #[cfg(debug_assertions)]
+        assert!(self.len + hits.count_ones() as usize <= self.capacity);
+        let mut rest = hits;
+        while rest != 0 {
+            let lane = rest.trailing_zeros();
+            let here = S::splat(t[lane as usize]);
+            let farther = S::lt(here, t_lanes) | (S::eq(here, t_lanes) & ((1 << lane) - 1));
+            let place = self.len + (farther & hits).count_ones() as usize;
+            self.base.add(place).write(entry(lane));
+            rest &= rest - 1;
         }
+        self.len += hits.count_ones() as usize;
     }
 }
 
-/// `entries` in the order [`WideStack::sort_top_nearest_last`] pops them when they are pushed in
-/// reverse (nearest first; equal distances in the given order): a stable bubble sort, whose fixed
+/// `entries` in the order [`WideStack::push_nearest_last`] pops them when they are given in reverse
+/// lane order (nearest first; equal distances in the given order): a stable bubble sort, whose fixed
 /// compare-and-swaps stay in registers for a handful of entries.
 #[inline(always)]
 pub(super) fn nearest_first<const N: usize>(mut entries: [Entry; N]) -> [Entry; N] {
@@ -130,6 +139,7 @@ impl<'a> WideStack<'a> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::lanes::Scalar;
     use super::*;
 
     fn entry(node: u32, t_near: f32) -> Entry {
@@ -140,43 +150,55 @@ mod tests {
         }
     }
 
+    /// The entries of `lanes` (distances `t`) pushed by `push_nearest_last` onto a stack holding one
+    /// entry already, then popped: their nodes, and the one below them.
+    fn pushed_and_popped(t: [f32; 8], lanes: u32) -> Vec<u32> {
+        with_stack(9, |s| {
+            // SAFETY: the scalar lanes run anywhere; at most nine entries in a stack of nine.
+            unsafe {
+                s.push(entry(99, 0.0));
+                s.push_nearest_last::<Scalar, 8>(lanes, t, &t, |lane| {
+                    entry(lane, t[lane as usize])
+                });
+            }
+            std::iter::from_fn(|| s.pop()).map(|e| e.node).collect()
+        })
+    }
+
     #[test]
-    fn pops_in_reverse_and_sorts_the_top_nearest_last() {
-        for needed in [4, INLINE + 10] {
-            with_stack(needed, |s| {
-                // SAFETY: four pushes into a stack of at least four.
-                unsafe {
-                    s.push(entry(0, 0.5));
-                    s.push(entry(1, 3.0));
-                    s.push(entry(2, 1.0));
-                    s.push(entry(3, 2.0));
-                }
-                s.sort_top_nearest_last(1);
-                let order: Vec<u32> = std::iter::from_fn(|| s.pop()).map(|e| e.node).collect();
-                assert_eq!(order, [2, 3, 1, 0]);
-                assert_eq!(s.len(), 0);
-            });
+    fn pushes_nearest_last_as_a_stable_sort_would() {
+        assert_eq!(
+            pushed_and_popped([0.5, 3.0, 1.0, 2.0, 9.0, 9.0, 9.0, 9.0], 0b1111),
+            [0, 2, 3, 1, 99]
+        );
+        // Random distances from a set of four (ties are common) on random lanes, against pushing in
+        // lane order and a stable sort by decreasing distance.
+        let mut rng = crate::test_rng::TestRng(5);
+        for _ in 0..5000 {
+            let t: [f32; 8] = std::array::from_fn(|_| (rng.next_u64() % 4) as f32);
+            let lanes = (rng.next_u64() % 256) as u32;
+            let mut expected: Vec<u32> = (0..8).filter(|l| lanes & (1 << l) != 0).collect();
+            expected.sort_by(|&a, &b| t[b as usize].total_cmp(&t[a as usize]));
+            expected.reverse();
+            expected.push(99);
+            assert_eq!(pushed_and_popped(t, lanes), expected, "{t:?} {lanes:#b}");
         }
     }
 
-    /// Pushing entries and sorting the top, then popping, gives the order `nearest_first` gives for
-    /// the entries reversed, ties included (distances from a set of four, so ties are common).
+    /// `nearest_first` of three entries in reverse lane order gives the order `push_nearest_last`
+    /// pops them in, ties included.
     #[test]
-    fn nearest_first_pops_as_the_stack_sort_does() {
+    fn nearest_first_pops_as_the_stack_does() {
         let mut rng = crate::test_rng::TestRng(11);
         for _ in 0..2000 {
-            let pushed: [Entry; 3] =
-                std::array::from_fn(|i| entry(i as u32, (rng.next_u64() % 4) as f32));
-            let popped: Vec<u32> = with_stack(4, |s| {
-                // SAFETY: three pushes into a stack of four.
-                unsafe { pushed.iter().for_each(|&e| s.push(e)) };
-                s.sort_top_nearest_last(0);
-                std::iter::from_fn(|| s.pop()).map(|e| e.node).collect()
-            });
-            let mut reversed = pushed;
-            reversed.reverse();
+            let mut t = [9.0; 8];
+            for d in &mut t[..3] {
+                *d = (rng.next_u64() % 4) as f32;
+            }
+            let popped = pushed_and_popped(t, 0b111);
+            let reversed = [2, 1, 0].map(|lane| entry(lane, t[lane as usize]));
             let ordered = nearest_first(reversed).map(|e| e.node);
-            assert_eq!(popped, ordered, "{:?}", pushed.map(|e| e.t_near));
+            assert_eq!(popped[..3], ordered, "{t:?}");
         }
     }
 }

@@ -102,11 +102,12 @@ unsafe fn test_node<S: Simd<W>, const W: usize>(
 /// Visits the leaves the ray reaches: `leaf(first_packet, packets)` returns whether to stop and the new
 /// distance limit (`leaves` are the packets, only asked for ahead of use). With `NEAREST_FIRST`, the hit
 /// children of a node are visited nearest first (one to three hit children, the common cases, are
-/// ordered in registers; more are sorted on the stack) and entries beyond the limit are dropped. Without
-/// it (any-hit queries, whose limit never shrinks) no distances are kept, as in Embree's occlusion
-/// traversal, since any hit ends the search wherever it lies: the hit children are visited in reverse
-/// lane order, as Embree does (visiting hit leaves first instead needed 11 % more node visits and 13 %
-/// more instructions per occlusion ray on crytek_sponza, with a branch that mispredicts).
+/// ordered in registers; more are written to their places on the stack) and entries beyond the limit
+/// are dropped. Without it (any-hit queries, whose limit never shrinks) no distances are kept, as in
+/// Embree's occlusion traversal, since any hit ends the search wherever it lies: the hit children are
+/// visited in reverse lane order, as Embree does (visiting hit leaves first instead needed 11 % more
+/// node visits and 13 % more instructions per occlusion ray on crytek_sponza, with a branch that
+/// mispredicts).
 ///
 /// # Safety
 /// The CPU must support `S`; `nodes` must not be empty and the ray must be valid ([`Ray::is_valid`]).
@@ -164,6 +165,7 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                         }
                         continue;
                     }
+                    let hits = mask;
                     let t = S::store(t_near);
                     let entry = |lane: u32| child(lane, t[lane as usize]);
                     let first = entry(mask.trailing_zeros());
@@ -195,15 +197,11 @@ unsafe fn traverse<S: Simd<W>, L, const W: usize, const NEAREST_FIRST: bool>(
                         cur = near;
                         continue;
                     }
-                    let from = stack.len();
-                    push(stack, first);
-                    push(stack, second);
-                    push(stack, third);
-                    while mask != 0 {
-                        push(stack, entry(mask.trailing_zeros()));
-                        mask &= mask - 1;
-                    }
-                    stack.sort_top_nearest_last(from);
+                    stack.push_nearest_last::<S, W>(hits, t_near, &t, |lane| {
+                        let e = entry(lane);
+                        prefetch_entry(nodes, leaves, &e);
+                        e
+                    });
                 }
             } else {
                 let (stop, limit) = leaf(cur.node, cur.count);
