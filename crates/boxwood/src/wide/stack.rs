@@ -150,10 +150,10 @@ mod tests {
         }
     }
 
-    /// The entries of `lanes` (distances `t`) pushed by `push_nearest_last` onto a stack holding one
-    /// entry already, then popped: their nodes, and the one below them.
-    fn pushed_and_popped(t: [f32; 8], lanes: u32) -> Vec<u32> {
-        with_stack(9, |s| {
+    /// The entries of `lanes` (distances `t`) pushed by `push_nearest_last` onto a stack of `needed`
+    /// entries holding one already, then popped: their nodes, and the one below them.
+    fn popped_from(needed: usize, t: [f32; 8], lanes: u32) -> Vec<u32> {
+        with_stack(needed, |s| {
             // SAFETY: the scalar lanes run anywhere; at most nine entries in a stack of nine.
             unsafe {
                 s.push(entry(99, 0.0));
@@ -165,12 +165,19 @@ mod tests {
         })
     }
 
+    fn pushed_and_popped(t: [f32; 8], lanes: u32) -> Vec<u32> {
+        popped_from(9, t, lanes)
+    }
+
     #[test]
     fn pushes_nearest_last_as_a_stable_sort_would() {
-        assert_eq!(
-            pushed_and_popped([0.5, 3.0, 1.0, 2.0, 9.0, 9.0, 9.0, 9.0], 0b1111),
-            [0, 2, 3, 1, 99]
-        );
+        // On the machine stack and, for a stack too deep for it, on the heap.
+        for needed in [9, INLINE + 10] {
+            assert_eq!(
+                popped_from(needed, [0.5, 3.0, 1.0, 2.0, 9.0, 9.0, 9.0, 9.0], 0b1111),
+                [0, 2, 3, 1, 99]
+            );
+        }
         // Random distances from a set of four (ties are common) on random lanes, against pushing in
         // lane order and a stable sort by decreasing distance.
         let mut rng = crate::test_rng::TestRng(5);
