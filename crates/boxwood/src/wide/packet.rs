@@ -72,9 +72,12 @@ impl<const P: usize> TriPacket<P> {
     }
 }
 
-/// A ray's constants for the block test, broadcast to every lane.
+/// A ray's constants for the block test, broadcast to every lane, with the axes in the watertight
+/// test's order (kx, ky, kz): the origin's components so ordered, and where each axis's row of a corner
+/// lies (bytes from the corner's start).
 pub(crate) struct PacketRay<F> {
     origin: [F; 3],
+    rows: [usize; 3],
     sx: F,
     sy: F,
     sz: F,
@@ -82,36 +85,44 @@ pub(crate) struct PacketRay<F> {
     one: F,
 }
 
+/// Per dominant axis `kz`, the axes (kx, ky, kz) with kx = kz + 1 and ky = kz + 2 (mod 3).
+const AXES: [[usize; 3]; 3] = [[1, 2, 0], [2, 0, 1], [0, 1, 2]];
+
 impl<F: Copy> PacketRay<F> {
     /// # Safety
     /// The CPU must support `S`.
     #[inline(always)]
     pub unsafe fn new<S: Simd<P, F = F>, const P: usize>(ray: &WatertightRay) -> Self {
-        Self::sheared::<S, P>(ray.origin, [ray.sx, ray.sy, ray.sz])
+        Self::sheared::<S, P>(ray.origin, ray.kz, [ray.sx, ray.sy, ray.sz])
     }
 
-    /// The constants of [`WatertightRay::new`] for a ray whose dominant axis is `KZ`
-    /// ([`Ray::dominant_axis`]), computed with the axes known at compile time: the same divisions of
-    /// the same components, so the same values, without choosing the components at run time.
+    /// The constants of [`WatertightRay::new`], straight from `ray`: the same divisions of the same
+    /// components, so the same values. The axes are chosen at run time, so one instance of the block
+    /// test (and of the traversal around it) serves every ray: three, one per dominant axis, cost a
+    /// third of a mispredicted branch per ray on the choice and split the branch history of the rest.
     ///
     /// # Safety
     /// The CPU must support `S`.
     #[inline(always)]
-    pub unsafe fn along<S: Simd<P, F = F>, const P: usize, const KZ: usize>(ray: &Ray) -> Self {
-        debug_assert_eq!(ray.dominant_axis(), KZ);
+    pub unsafe fn for_ray<S: Simd<P, F = F>, const P: usize>(ray: &Ray) -> Self {
+        let kz = ray.dominant_axis();
+        let [kx, ky, _] = AXES[kz];
         let d = ray.direction.to_array();
-        let dz = d[KZ];
-        let shear = [d[(KZ + 1) % 3] / dz, d[(KZ + 2) % 3] / dz, 1.0 / dz];
-        Self::sheared::<S, P>(ray.origin, shear)
+        let dz = d[kz];
+        Self::sheared::<S, P>(ray.origin, kz, [d[kx] / dz, d[ky] / dz, 1.0 / dz])
     }
 
     #[inline(always)]
     unsafe fn sheared<S: Simd<P, F = F>, const P: usize>(
         origin: Vec3,
+        kz: usize,
         [sx, sy, sz]: [f32; 3],
     ) -> Self {
+        let axes = AXES[kz];
+        let origin = origin.to_array();
         Self {
-            origin: origin.to_array().map(|o| S::splat(o)),
+            origin: axes.map(|axis| S::splat(origin[axis])),
+            rows: axes.map(|axis| axis * std::mem::size_of::<[f32; P]>()),
             sx: S::splat(sx),
             sy: S::splat(sy),
             sz: S::splat(sz),
@@ -167,13 +178,13 @@ impl<F: Copy> BlockHits<F> {
 /// # Safety
 /// The CPU must support `S`.
 #[inline(always)]
-pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize, const KZ: usize>(
+pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize>(
     packet: &TriPacket<P>,
     ray: &PacketRay<S::F>,
     t_min: S::F,
     t_max: S::F,
 ) -> BlockHits<S::F> {
-    let corners = shear::<S, P, KZ>(packet, ray);
+    let corners = shear::<S, P>(packet, ray);
     let mut edges = edge_functions::<S, P>(&corners);
     let exact = S::eq(edges[0], ray.zero) | S::eq(edges[1], ray.zero) | S::eq(edges[2], ray.zero);
     if exact != 0 {
@@ -184,17 +195,26 @@ pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize, const KZ: usize>(
 
 /// The three corners relative to the origin and sheared, `[x, y, z]` per corner (the paper's names).
 #[inline(always)]
-unsafe fn shear<S: Simd<P>, const P: usize, const KZ: usize>(
+unsafe fn shear<S: Simd<P>, const P: usize>(
     packet: &TriPacket<P>,
     ray: &PacketRay<S::F>,
 ) -> [[S::F; 3]; 3] {
-    let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
     let corner = |c: usize| {
-        let rel = |axis: usize| S::sub(S::load(&packet.corners[c][axis]), ray.origin[axis]);
-        let z = rel(KZ);
+        let rel = |k: usize| {
+            debug_assert!(ray.rows[k] < std::mem::size_of::<[[f32; P]; 3]>());
+            // SAFETY: `rows` holds the offsets of rows 0 to 2 of a corner (`PacketRay::sheared`).
+            let row = unsafe {
+                &*(&packet.corners[c] as *const [[f32; P]; 3])
+                    .cast::<u8>()
+                    .add(ray.rows[k])
+                    .cast::<[f32; P]>()
+            };
+            S::sub(S::load(row), ray.origin[k])
+        };
+        let z = rel(2);
         [
-            S::sub(rel(kx), S::mul(ray.sx, z)),
-            S::sub(rel(ky), S::mul(ray.sy, z)),
+            S::sub(rel(0), S::mul(ray.sx, z)),
+            S::sub(rel(1), S::mul(ray.sy, z)),
             z,
         ]
     };
@@ -294,7 +314,7 @@ mod tests {
         let packet = TriPacket::<4>::pack(tris);
         let block_ray = PacketRay::new::<S, 4>(&wray);
         let (t_min, t_max) = (ray.t_min, ray.t_max);
-        let hits = test_block::<S, 4, KZ>(&packet, &block_ray, S::splat(t_min), S::splat(t_max));
+        let hits = test_block::<S, 4>(&packet, &block_ray, S::splat(t_min), S::splat(t_max));
         let t = S::store(hits.t);
         for (lane, (_, tri)) in tris.iter().enumerate() {
             let expected = if is_degenerate(*tri) {
@@ -358,7 +378,7 @@ mod tests {
             // SAFETY (here and below): the scalar lanes run anywhere; SSE is part of the x86-64 baseline.
             let edges = unsafe {
                 let block_ray = PacketRay::new::<Scalar, 4>(&wray);
-                edge_functions::<Scalar, 4>(&shear::<Scalar, 4, KZ>(&packet, &block_ray))
+                edge_functions::<Scalar, 4>(&shear::<Scalar, 4>(&packet, &block_ray))
             };
             exact_blocks += edges.iter().flatten().any(|&e| e == 0.0) as u32;
             unsafe {
@@ -376,24 +396,14 @@ mod tests {
         assert!(hits > 100, "only {hits} hits");
     }
 
-    /// The constants computed with the axes known at compile time equal those of
-    /// `WatertightRay::new` bit for bit, so both give the same block test.
+    /// The constants computed straight from the ray equal those of `WatertightRay::new` bit for bit,
+    /// so both give the same block test.
     #[test]
-    fn shear_for_a_known_axis_equals_the_watertight_ray() {
-        fn check<const KZ: usize>(ray: &Ray) {
-            // SAFETY: the scalar lanes run anywhere.
-            let (along, general) = unsafe {
-                (
-                    PacketRay::along::<Scalar, 4, KZ>(ray),
-                    PacketRay::new::<Scalar, 4>(&WatertightRay::new(ray)),
-                )
-            };
-            let bits = |r: &PacketRay<[f32; 4]>| {
-                [r.origin[0], r.origin[1], r.origin[2], r.sx, r.sy, r.sz]
-                    .map(|v| v.map(f32::to_bits))
-            };
-            assert_eq!(bits(&along), bits(&general), "{ray:?}");
-        }
+    fn constants_from_the_ray_equal_the_watertight_ray() {
+        let bits = |r: &PacketRay<[f32; 4]>| {
+            let values = [r.origin[0], r.origin[1], r.origin[2], r.sx, r.sy, r.sz];
+            (values.map(|v| v.map(f32::to_bits)), r.rows)
+        };
         let mut rng = TestRng(17);
         for i in 0..10_000 {
             let mut d = rng.vec3();
@@ -401,11 +411,16 @@ mod tests {
                 d[i % 3] = -0.0;
             }
             let ray = Ray::new(rng.vec3() * 100.0, d);
-            match WatertightRay::new(&ray).kz {
-                0 => check::<0>(&ray),
-                1 => check::<1>(&ray),
-                _ => check::<2>(&ray),
-            }
+            // SAFETY: the scalar lanes run anywhere.
+            let (direct, general) = unsafe {
+                (
+                    PacketRay::for_ray::<Scalar, 4>(&ray),
+                    PacketRay::new::<Scalar, 4>(&WatertightRay::new(&ray)),
+                )
+            };
+            assert_eq!(bits(&direct), bits(&general), "{ray:?}");
+            let kz = WatertightRay::new(&ray).kz;
+            assert_eq!(direct.rows[2], kz * 16, "{ray:?}");
         }
     }
 

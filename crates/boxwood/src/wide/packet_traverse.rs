@@ -34,16 +34,11 @@ struct LeafOutcome {
 /// What a query does with one ray at a leaf. A trait rather than a closure: a closure would not
 /// inherit the CPU features of the SIMD path's entry point, and its vector operations would not inline.
 trait RayAtLeaf<const P: usize> {
-    /// Ray `r` of `packet` against `leaf`'s blocks, its dominant axis `KZ`; true when its limit shrank.
+    /// Ray `r` of `packet` against `leaf`'s blocks; true when its limit shrank.
     ///
     /// # Safety
     /// The CPU must support the lane types of the implementation.
-    unsafe fn visit<const KZ: usize>(
-        &mut self,
-        leaf: &[TriPacket<P>],
-        packet: &mut RayPacket,
-        r: usize,
-    ) -> bool;
+    unsafe fn visit(&mut self, leaf: &[TriPacket<P>], packet: &mut RayPacket, r: usize) -> bool;
 
     /// The rays still live.
     fn alive(&self, packet: &RayPacket) -> u64;
@@ -74,11 +69,7 @@ impl<Q: RayAtLeaf<P>, const P: usize> Leaves<'_, Q, P> {
         while m != 0 {
             let r = m.trailing_zeros() as usize;
             m &= m - 1;
-            limits_changed |= match packet.watertight[r].kz {
-                0 => self.query.visit::<0>(leaf, packet, r),
-                1 => self.query.visit::<1>(leaf, packet, r),
-                _ => self.query.visit::<2>(leaf, packet, r),
-            };
+            limits_changed |= self.query.visit(leaf, packet, r);
         }
         LeafOutcome {
             alive: self.query.alive(packet),
@@ -166,7 +157,7 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
 
 /// The closest hit in `blocks` of one ray below `t_max`, which shrinks to each hit found.
 #[inline(always)]
-unsafe fn closest_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
+unsafe fn closest_in_blocks<S: Simd<P>, const P: usize>(
     blocks: &[TriPacket<P>],
     ray: &WatertightRay,
     t_min: f32,
@@ -177,7 +168,7 @@ unsafe fn closest_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
     let t_min = S::splat(t_min);
     let mut found = false;
     for block in blocks {
-        let hits = test_block::<S, P, KZ>(block, &ray, t_min, S::splat(*t_max));
+        let hits = test_block::<S, P>(block, &ray, t_min, S::splat(*t_max));
         if hits.mask != 0 {
             let (lane, hit) = hits.nearest::<S, P>();
             *t_max = hit.t;
@@ -190,7 +181,7 @@ unsafe fn closest_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
 
 /// True when one ray hits any triangle of `blocks` strictly between its limits.
 #[inline(always)]
-unsafe fn any_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
+unsafe fn any_in_blocks<S: Simd<P>, const P: usize>(
     blocks: &[TriPacket<P>],
     ray: &WatertightRay,
     t_min: f32,
@@ -200,7 +191,7 @@ unsafe fn any_in_blocks<S: Simd<P>, const P: usize, const KZ: usize>(
     let (t_min, t_max) = (S::splat(t_min), S::splat(t_max));
     blocks
         .iter()
-        .any(|block| test_block::<S, P, KZ>(block, &ray, t_min, t_max).mask != 0)
+        .any(|block| test_block::<S, P>(block, &ray, t_min, t_max).mask != 0)
 }
 
 /// The closest-hit query: each entering ray's closest hit in the blocks, its limit shrunk to it.
@@ -211,14 +202,9 @@ struct Closest<S> {
 
 impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Closest<S> {
     #[inline(always)]
-    unsafe fn visit<const KZ: usize>(
-        &mut self,
-        leaf: &[TriPacket<P>],
-        packet: &mut RayPacket,
-        r: usize,
-    ) -> bool {
+    unsafe fn visit(&mut self, leaf: &[TriPacket<P>], packet: &mut RayPacket, r: usize) -> bool {
         let (ray, t_min) = (&packet.watertight[r], packet.t_min[r]);
-        closest_in_blocks::<S, P, KZ>(leaf, ray, t_min, &mut packet.t_max[r], &mut self.best[r])
+        closest_in_blocks::<S, P>(leaf, ray, t_min, &mut packet.t_max[r], &mut self.best[r])
     }
 
     #[inline(always)]
@@ -235,14 +221,9 @@ struct Any<S> {
 
 impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Any<S> {
     #[inline(always)]
-    unsafe fn visit<const KZ: usize>(
-        &mut self,
-        leaf: &[TriPacket<P>],
-        packet: &mut RayPacket,
-        r: usize,
-    ) -> bool {
+    unsafe fn visit(&mut self, leaf: &[TriPacket<P>], packet: &mut RayPacket, r: usize) -> bool {
         let (ray, t_min, t_max) = (&packet.watertight[r], packet.t_min[r], packet.t_max[r]);
-        if any_in_blocks::<S, P, KZ>(leaf, ray, t_min, t_max) {
+        if any_in_blocks::<S, P>(leaf, ray, t_min, t_max) {
             self.alive &= !(1u64 << r);
         }
         false

@@ -238,28 +238,21 @@ fn prefetch_entry<N, L>(nodes: &[N], leaves: &[L], e: &Entry) {
 /// with node lanes `NS` and block lanes `TS`.
 ///
 /// # Safety
-/// The CPU must support `NS` and `TS`; `nodes` must not be empty, the ray must be valid and `KZ` its
-/// dominant axis ([`Ray::dominant_axis`]).
+/// The CPU must support `NS` and `TS`; `nodes` must not be empty and the ray must be valid.
 #[inline(always)]
-pub(crate) unsafe fn closest<
-    NS: Simd<W>,
-    TS: Simd<P>,
-    const W: usize,
-    const P: usize,
-    const KZ: usize,
->(
+pub(crate) unsafe fn closest<NS: Simd<W>, TS: Simd<P>, const W: usize, const P: usize>(
     nodes: &[WideNode<W>],
     packets: &[TriPacket<P>],
     depth: u32,
     ray: &Ray,
 ) -> Option<(TriangleHit, u32)> {
-    let block_ray = PacketRay::along::<TS, P, KZ>(ray);
+    let block_ray = PacketRay::for_ray::<TS, P>(ray);
     let t_min = TS::splat(ray.t_min);
     let mut best: Option<(TriangleHit, u32)> = None;
     let mut t_max = ray.t_max;
     traverse::<NS, _, W, true>(nodes, packets, depth, ray, |first, count| {
         for (k, packet) in blocks(packets, first, count).iter().enumerate() {
-            let hits = test_block::<TS, P, KZ>(packet, &block_ray, t_min, TS::splat(t_max));
+            let hits = test_block::<TS, P>(packet, &block_ray, t_min, TS::splat(t_max));
             if hits.mask != 0 {
                 let (lane, hit) = hits.nearest::<TS, P>();
                 t_max = hit.t;
@@ -276,25 +269,19 @@ pub(crate) unsafe fn closest<
 /// # Safety
 /// As for [`closest`].
 #[inline(always)]
-pub(crate) unsafe fn any<
-    NS: Simd<W>,
-    TS: Simd<P>,
-    const W: usize,
-    const P: usize,
-    const KZ: usize,
->(
+pub(crate) unsafe fn any<NS: Simd<W>, TS: Simd<P>, const W: usize, const P: usize>(
     nodes: &[WideNode<W>],
     packets: &[TriPacket<P>],
     depth: u32,
     ray: &Ray,
 ) -> bool {
-    let block_ray = PacketRay::along::<TS, P, KZ>(ray);
+    let block_ray = PacketRay::for_ray::<TS, P>(ray);
     let (t_min, t_max) = (TS::splat(ray.t_min), TS::splat(ray.t_max));
     let mut found = false;
     traverse::<NS, _, W, false>(nodes, packets, depth, ray, |first, count| {
         found = blocks(packets, first, count)
             .iter()
-            .any(|packet| test_block::<TS, P, KZ>(packet, &block_ray, t_min, t_max).mask != 0);
+            .any(|packet| test_block::<TS, P>(packet, &block_ray, t_min, t_max).mask != 0);
         (found, ray.t_max)
     });
     found

@@ -182,7 +182,7 @@ where
     }
 
     /// The whole closest-hit query on node lanes `NS` and block lanes `TS`: the checks, the ray's
-    /// constants for its dominant axis, the traversal; the hit's block lane.
+    /// constants, the traversal; the hit's block lane.
     ///
     /// # Safety
     /// The CPU must support `NS` and `TS`.
@@ -194,12 +194,7 @@ where
         if self.nodes.is_empty() || !ray.is_valid() {
             return None;
         }
-        let (n, p, d) = (&self.nodes[..], &self.packets[..], self.depth);
-        match ray.dominant_axis() {
-            0 => traverse::closest::<NS, TS, W, P, 0>(n, p, d, ray),
-            1 => traverse::closest::<NS, TS, W, P, 1>(n, p, d, ray),
-            _ => traverse::closest::<NS, TS, W, P, 2>(n, p, d, ray),
-        }
+        traverse::closest::<NS, TS, W, P>(&self.nodes, &self.packets, self.depth, ray)
     }
 
     /// The whole any-hit query, as [`WideBvh::closest`].
@@ -211,12 +206,7 @@ where
         if self.nodes.is_empty() || !ray.is_valid() {
             return false;
         }
-        let (n, p, d) = (&self.nodes[..], &self.packets[..], self.depth);
-        match ray.dominant_axis() {
-            0 => traverse::any::<NS, TS, W, P, 0>(n, p, d, ray),
-            1 => traverse::any::<NS, TS, W, P, 1>(n, p, d, ray),
-            _ => traverse::any::<NS, TS, W, P, 2>(n, p, d, ray),
-        }
+        traverse::any::<NS, TS, W, P>(&self.nodes, &self.packets, self.depth, ray)
     }
 }
 
