@@ -96,7 +96,7 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
     }
     let bounds = PacketBounds::new::<S, W>(packet);
     let mut alive = packet.lanes();
-    let mut t_max = packet.t_max_of(alive);
+    let mut t_max = packet.t_max_high::<S, W>();
     // Each level leaves at most W - 1 siblings behind.
     let mut stack = Vec::with_capacity((depth as usize + 1) * (W - 1) + 2);
     stack.push(PacketEntry {
@@ -122,7 +122,7 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
                 return;
             }
             if outcome.limits_changed {
-                t_max = packet.t_max_of(alive);
+                t_max = packet.t_max_high::<S, W>();
             }
             continue;
         }

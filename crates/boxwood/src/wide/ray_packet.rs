@@ -3,7 +3,7 @@
 //! op tests the whole packet against several boxes), plus the rule that says when rays are coherent
 //! enough to be traced together.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use super::lanes::Simd;
 use crate::geometry::WatertightRay;
@@ -82,8 +82,18 @@ impl RayPacket {
         }
         let signs = first.direction.is_negative_bitmask();
         let (d0, d0_len2) = (first.direction, first.direction.length_squared());
-        let mut origins = Aabb::EMPTY;
-        let (mut inv, mut inv_far) = (Aabb::EMPTY, Aabb::EMPTY);
+        // Running bounds in `Vec3A` registers (one `minps` or `maxps` each; the values are never NaN,
+        // and `Aabb::grow` on `Vec3` took about 50 instructions per ray).
+        let start = |v: Vec3| (Vec3A::from(v), Vec3A::from(v));
+        let grow = |(lo, hi): &mut (Vec3A, Vec3A), v: Vec3| {
+            let v = Vec3A::from(v);
+            (*lo, *hi) = (lo.min(v), hi.max(v));
+        };
+        let mut origins = start(first.origin);
+        let (mut inv, mut inv_far) = (
+            start(first.inv_direction()),
+            start(first.inv_direction_far()),
+        );
         let mut t_min_low = f32::INFINITY;
         for (i, ray) in rays.iter().enumerate() {
             let (d, cos) = (ray.direction, ray.direction.dot(d0));
@@ -93,10 +103,10 @@ impl RayPacket {
             {
                 return false;
             }
-            origins.grow(ray.origin);
             let (i_near, i_far) = (ray.inv_direction(), ray.inv_direction_far());
-            inv.grow(i_near);
-            inv_far.grow(i_far);
+            grow(&mut origins, ray.origin);
+            grow(&mut inv, i_near);
+            grow(&mut inv_far, i_far);
             for axis in 0..3 {
                 self.origin[axis][i] = ray.origin[axis];
                 self.inv[axis][i] = i_near[axis];
@@ -107,6 +117,8 @@ impl RayPacket {
             t_min_low = t_min_low.min(ray.t_min);
             self.watertight[i] = WatertightRay::new(ray);
         }
+        let bounds = |(lo, hi): (Vec3A, Vec3A)| Aabb::new(lo.into(), hi.into());
+        let (origins, inv, inv_far) = (bounds(origins), bounds(inv), bounds(inv_far));
         if origins.extent().max_element() > MAX_ORIGIN_SPREAD * scene.extent().max_element() {
             return false;
         }
@@ -138,15 +150,19 @@ impl RayPacket {
         true
     }
 
-    /// The largest limit of the rays in `rays` (a mask): no box beyond it can hold their hits.
-    pub fn t_max_of(&self, rays: u64) -> f32 {
-        let mut m = rays;
-        let mut high = f32::NEG_INFINITY;
-        while m != 0 {
-            high = high.max(self.t_max[m.trailing_zeros() as usize]);
-            m &= m - 1;
+    /// The largest limit of the rays, `W` at a time: no box beyond it can hold their hits (the unused
+    /// lanes' limit is `-inf`). Called after every leaf that shrank a limit, so in vector registers: a
+    /// loop over the rays took a tenth of a camera packet's time on crytek_sponza.
+    ///
+    /// # Safety
+    /// The CPU must support `S`.
+    #[inline(always)]
+    pub unsafe fn t_max_high<S: Simd<W>, const W: usize>(&self) -> f32 {
+        let mut high = ray_lanes::<S, W>(&self.t_max, 0);
+        for first in (W..PACKET_SIZE).step_by(W) {
+            high = S::max(high, ray_lanes::<S, W>(&self.t_max, first));
         }
-        high
+        S::store(high).into_iter().fold(f32::NEG_INFINITY, f32::max)
     }
 
     /// The mask of the lanes in use.
