@@ -28,6 +28,8 @@ pub(crate) trait Simd<const W: usize> {
     unsafe fn lt(a: Self::F, b: Self::F) -> u32;
     unsafe fn eq(a: Self::F, b: Self::F) -> u32;
     unsafe fn ne(a: Self::F, b: Self::F) -> u32;
+    /// `a` in the lanes of `mask`, `b` in the others.
+    unsafe fn select(mask: u32, a: Self::F, b: Self::F) -> Self::F;
 }
 
 /// The reference: plain `f32` arithmetic, lane by lane.
@@ -101,6 +103,10 @@ impl<const W: usize> Simd<W> for Scalar {
     #[inline(always)]
     unsafe fn ne(a: [f32; W], b: [f32; W]) -> u32 {
         bits(a, b, |x, y| x != y)
+    }
+    #[inline(always)]
+    unsafe fn select(mask: u32, a: [f32; W], b: [f32; W]) -> [f32; W] {
+        std::array::from_fn(|i| if mask & (1 << i) != 0 { a[i] } else { b[i] })
     }
 }
 

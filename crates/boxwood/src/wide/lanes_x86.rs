@@ -38,7 +38,7 @@ macro_rules! register_cmps {
 /// into a lane mask.
 macro_rules! register_ops {
     ($w:literal, $f:ty, $loadu:ident, $storeu:ident, $set1:ident, $add:ident, $sub:ident, $mul:ident,
-     $div:ident, $min:ident, $max:ident, $sqrt:ident, $cmp:ident) => {
+     $div:ident, $min:ident, $max:ident, $sqrt:ident, $cmp:ident, $select:ident) => {
         type F = $f;
         #[inline(always)]
         unsafe fn splat(x: f32) -> $f {
@@ -60,7 +60,44 @@ macro_rules! register_ops {
             $sqrt(a)
         }
         register_cmps!($f, $cmp, le _CMP_LE_OQ, lt _CMP_LT_OQ, eq _CMP_EQ_OQ, ne _CMP_NEQ_UQ);
+        #[inline(always)]
+        unsafe fn select(mask: u32, a: $f, b: $f) -> $f {
+            $select(mask, a, b)
+        }
     };
+}
+
+/// The lanes of `mask` as an all-ones or all-zeros 32-bit lane each (SSE2 has no mask registers).
+#[inline(always)]
+unsafe fn sse_lane_mask(mask: u32) -> __m128 {
+    let bits = _mm_setr_epi32(1, 2, 4, 8);
+    _mm_castsi128_ps(_mm_cmpeq_epi32(
+        _mm_and_si128(_mm_set1_epi32(mask as i32), bits),
+        bits,
+    ))
+}
+
+#[inline(always)]
+unsafe fn sse_select(mask: u32, a: __m128, b: __m128) -> __m128 {
+    let m = sse_lane_mask(mask);
+    _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b))
+}
+
+#[inline(always)]
+unsafe fn avx_select(mask: u32, a: __m256, b: __m256) -> __m256 {
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let m = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
+    _mm256_blendv_ps(b, a, _mm256_castsi256_ps(m))
+}
+
+#[inline(always)]
+unsafe fn avx512_select4(mask: u32, a: __m128, b: __m128) -> __m128 {
+    _mm_mask_blend_ps(mask as __mmask8, b, a)
+}
+
+#[inline(always)]
+unsafe fn avx512_select8(mask: u32, a: __m256, b: __m256) -> __m256 {
+    _mm256_mask_blend_ps(mask as __mmask8, b, a)
 }
 
 /// SSE has one instruction per predicate rather than an immediate; these are the four used.
@@ -104,7 +141,8 @@ impl Simd<4> for Sse4 {
         _mm_min_ps,
         _mm_max_ps,
         _mm_sqrt_ps,
-        sse_cmp
+        sse_cmp,
+        sse_select
     );
 }
 
@@ -122,7 +160,8 @@ impl Simd<4> for Avx512x4 {
         _mm_min_ps,
         _mm_max_ps,
         _mm_sqrt_ps,
-        avx512_cmp4
+        avx512_cmp4,
+        avx512_select4
     );
 }
 
@@ -140,7 +179,8 @@ impl Simd<8> for Avx8 {
         _mm256_min_ps,
         _mm256_max_ps,
         _mm256_sqrt_ps,
-        avx_cmp
+        avx_cmp,
+        avx_select
     );
 }
 
@@ -158,7 +198,8 @@ impl Simd<8> for Avx512x8 {
         _mm256_min_ps,
         _mm256_max_ps,
         _mm256_sqrt_ps,
-        avx512_cmp8
+        avx512_cmp8,
+        avx512_select8
     );
 }
 
@@ -213,4 +254,8 @@ impl Simd<8> for SsePair {
         (_mm_sqrt_ps(a.0), _mm_sqrt_ps(a.1))
     }
     pair_cmps!(le _CMP_LE_OQ, lt _CMP_LT_OQ, eq _CMP_EQ_OQ, ne _CMP_NEQ_UQ);
+    #[inline(always)]
+    unsafe fn select(mask: u32, a: Pair, b: Pair) -> Pair {
+        (sse_select(mask, a.0, b.0), sse_select(mask >> 4, a.1, b.1))
+    }
 }

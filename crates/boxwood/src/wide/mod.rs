@@ -10,8 +10,9 @@
 //! - `point_tree.rs`, `point.rs`: the closest-point tree (triangles eight to a block with precomputed
 //!   normals and barycentric rows, a box and a bounding cylinder per child) and its query (box and
 //!   cylinder distances and a triangle filter in SIMD);
-//! - `ray_packet.rs`, `packet_traverse.rs`: packets of up to [`PACKET_SIZE`] coherent rays (their
-//!   interval bounds, the coherence rule) and their traversal, whose hits are the single rays' hits;
+//! - `ray_packet.rs`, `packet_traverse.rs`, `packet_leaf.rs`: packets of up to [`PACKET_SIZE`] coherent
+//!   rays (their interval bounds, the coherence rule), their traversal, and their leaves' triangles
+//!   tested several rays at a time; the hits are the single rays' hits;
 //! - `tree.rs`: [`WideBvh`], [`Bvh4`], [`Bvh8`]; `tree_packets.rs`: their many-ray queries, packets where
 //!   the rays are coherent.
 //!
@@ -25,6 +26,7 @@ mod lanes;
 mod lanes_x86;
 mod node;
 mod packet;
+mod packet_leaf;
 mod packet_traverse;
 mod point;
 mod point_tree;

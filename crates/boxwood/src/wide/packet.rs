@@ -81,12 +81,10 @@ pub(crate) struct PacketRay<F> {
     sx: F,
     sy: F,
     sz: F,
-    zero: F,
-    one: F,
 }
 
 /// Per dominant axis `kz`, the axes (kx, ky, kz) with kx = kz + 1 and ky = kz + 2 (mod 3).
-const AXES: [[usize; 3]; 3] = [[1, 2, 0], [2, 0, 1], [0, 1, 2]];
+pub(crate) const AXES: [[usize; 3]; 3] = [[1, 2, 0], [2, 0, 1], [0, 1, 2]];
 
 impl<F: Copy> PacketRay<F> {
     /// # Safety
@@ -126,8 +124,6 @@ impl<F: Copy> PacketRay<F> {
             sx: S::splat(sx),
             sy: S::splat(sy),
             sz: S::splat(sz),
-            zero: S::splat(0.0),
-            one: S::splat(1.0),
         }
     }
 }
@@ -135,10 +131,10 @@ impl<F: Copy> PacketRay<F> {
 /// What the block test computed for every lane: the lanes hit and what a hit needs.
 pub(crate) struct BlockHits<F> {
     pub mask: u32,
-    t: F,
-    v: F,
-    w: F,
-    inv_det: F,
+    pub t: F,
+    pub v: F,
+    pub w: F,
+    pub inv_det: F,
 }
 
 impl<F: Copy> BlockHits<F> {
@@ -185,12 +181,29 @@ pub(crate) unsafe fn test_block<S: Simd<P>, const P: usize>(
     t_max: S::F,
 ) -> BlockHits<S::F> {
     let corners = shear::<S, P>(packet, ray);
-    let mut edges = edge_functions::<S, P>(&corners);
-    let exact = S::eq(edges[0], ray.zero) | S::eq(edges[1], ray.zero) | S::eq(edges[2], ray.zero);
+    decide_sheared::<S, P>(&corners, ray.sz, t_min, t_max)
+}
+
+/// The edge functions of sheared corners (redone in `f64` where one rounds to zero) and the hit
+/// decision: the part of the watertight test after the shear, lane by lane, whatever a lane holds (a
+/// triangle of a block, or a ray of a packet against one triangle: `packet_leaf.rs`).
+///
+/// # Safety
+/// The CPU must support `S`.
+#[inline(always)]
+pub(crate) unsafe fn decide_sheared<S: Simd<P>, const P: usize>(
+    corners: &[[S::F; 3]; 3],
+    sz: S::F,
+    t_min: S::F,
+    t_max: S::F,
+) -> BlockHits<S::F> {
+    let zero = S::splat(0.0);
+    let mut edges = edge_functions::<S, P>(corners);
+    let exact = S::eq(edges[0], zero) | S::eq(edges[1], zero) | S::eq(edges[2], zero);
     if exact != 0 {
-        edges = edges_in_f64::<S, P>(exact, &corners, edges);
+        edges = edges_in_f64::<S, P>(exact, corners, edges);
     }
-    decide::<S, P>(&corners, edges, ray, t_min, t_max)
+    decide::<S, P>(corners, edges, sz, t_min, t_max)
 }
 
 /// The three corners relative to the origin and sheared, `[x, y, z]` per corner (the paper's names).
@@ -238,11 +251,11 @@ unsafe fn edge_functions<S: Simd<P>, const P: usize>(
 unsafe fn decide<S: Simd<P>, const P: usize>(
     [[_, _, az], [_, _, bz], [_, _, cz]]: &[[S::F; 3]; 3],
     [u, v, w]: [S::F; 3],
-    ray: &PacketRay<S::F>,
+    sz: S::F,
     t_min: S::F,
     t_max: S::F,
 ) -> BlockHits<S::F> {
-    let zero = ray.zero;
+    let zero = S::splat(0.0);
     // The scalar test's "some edge function negative and some positive", as the sign of the smallest and
     // the largest. A lane with a NaN edge function may answer otherwise, but its `det` and `t` are NaN,
     // so it misses either way.
@@ -250,13 +263,10 @@ unsafe fn decide<S: Simd<P>, const P: usize>(
     let positive = S::lt(zero, S::max(S::max(u, v), w));
     let det = S::add(S::add(u, v), w);
     let t_scaled = S::add(
-        S::add(
-            S::mul(u, S::mul(ray.sz, *az)),
-            S::mul(v, S::mul(ray.sz, *bz)),
-        ),
-        S::mul(w, S::mul(ray.sz, *cz)),
+        S::add(S::mul(u, S::mul(sz, *az)), S::mul(v, S::mul(sz, *bz))),
+        S::mul(w, S::mul(sz, *cz)),
     );
-    let inv_det = S::div(ray.one, det);
+    let inv_det = S::div(S::splat(1.0), det);
     let t = S::mul(t_scaled, inv_det);
     // NaN fails both comparisons, as in the scalar test.
     let in_range = S::lt(t_min, t) & S::lt(t, t_max);

@@ -2,14 +2,17 @@
 //! children against the packet's interval bounds at once (conservative: a child is dropped only when no
 //! ray of the packet would enter it), children are visited nearest first by their lower entry bound,
 //! entries beyond the largest limit of the live rays are dropped, and at a leaf each ray's own slab test
-//! picks the rays that go on to the triangle blocks, tested one ray at a time by the single-ray block
-//! test ([`test_block`]), so every hit is the single-ray hit bit for bit.
+//! picks the rays that go on to the triangle blocks: runs of several rays tested together against one
+//! triangle at a time (`packet_leaf.rs`), the others one ray at a time by the single-ray block test
+//! ([`test_block`]), both with the single-ray test's operations, so every hit is the single-ray hit bit
+//! for bit.
 
 use std::marker::PhantomData;
 
 use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
+use super::packet_leaf::{any_in_leaf, closest_in_leaf, dense_rays};
 use super::ray_packet::{rays_entering, test_node_packet, PacketBounds, RayPacket, PACKET_SIZE};
 use crate::geometry::{TriangleHit, WatertightRay};
 use crate::prefetch::prefetch;
@@ -31,27 +34,41 @@ struct LeafOutcome {
     limits_changed: bool,
 }
 
-/// What a query does with one ray at a leaf. A trait rather than a closure: a closure would not
-/// inherit the CPU features of the SIMD path's entry point, and its vector operations would not inline.
-trait RayAtLeaf<const P: usize> {
+/// What a query does at a leaf with one ray, or with runs of rays tested `W` at a time. A trait rather
+/// than a closure: a closure would not inherit the CPU features of the SIMD path's entry point, and its
+/// vector operations would not inline.
+trait RayAtLeaf<const W: usize, const P: usize> {
     /// Ray `r` of `packet` against `leaf`'s blocks; true when its limit shrank.
     ///
     /// # Safety
     /// The CPU must support the lane types of the implementation.
     unsafe fn visit(&mut self, leaf: &[TriPacket<P>], packet: &mut RayPacket, r: usize) -> bool;
 
+    /// The rays of `rays`, in dense runs ([`dense_rays`]), against `leaf`'s triangles; true when a
+    /// limit shrank.
+    ///
+    /// # Safety
+    /// The CPU must support the lane types of the implementation.
+    unsafe fn visit_runs(
+        &mut self,
+        leaf: &[TriPacket<P>],
+        packet: &mut RayPacket,
+        rays: u64,
+    ) -> bool;
+
     /// The rays still live.
     fn alive(&self, packet: &RayPacket) -> u64;
 }
 
 /// A query over the blocks of a tree.
-struct Leaves<'a, Q, const P: usize> {
+struct Leaves<'a, Q, const W: usize, const P: usize> {
     blocks: &'a [TriPacket<P>],
     query: Q,
 }
 
-impl<Q: RayAtLeaf<P>, const P: usize> Leaves<'_, Q, P> {
-    /// The blocks `first .. first + count` against each live ray of `rays`, which enter their box.
+impl<Q: RayAtLeaf<W, P>, const W: usize, const P: usize> Leaves<'_, Q, W, P> {
+    /// The blocks `first .. first + count` against each live ray of `rays`, which enter their box:
+    /// runs of `W` rays with several of them together, the others ray by ray.
     ///
     /// # Safety
     /// The CPU must support the lane types of `Q`.
@@ -64,8 +81,9 @@ impl<Q: RayAtLeaf<P>, const P: usize> Leaves<'_, Q, P> {
         rays: u64,
     ) -> LeafOutcome {
         let leaf = &self.blocks[first as usize..(first + count) as usize];
-        let mut limits_changed = false;
-        let mut m = rays;
+        let dense = dense_rays::<W>(packet, rays);
+        let mut limits_changed = dense != 0 && self.query.visit_runs(leaf, packet, dense);
+        let mut m = rays & !dense;
         while m != 0 {
             let r = m.trailing_zeros() as usize;
             m &= m - 1;
@@ -89,7 +107,7 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
     nodes: &[WideNode<W>],
     depth: u32,
     packet: &mut RayPacket,
-    leaves: &mut Leaves<impl RayAtLeaf<P>, P>,
+    leaves: &mut Leaves<impl RayAtLeaf<W, P>, W, P>,
 ) {
     if nodes.is_empty() {
         return;
@@ -194,17 +212,28 @@ unsafe fn any_in_blocks<S: Simd<P>, const P: usize>(
         .any(|block| test_block::<S, P>(block, &ray, t_min, t_max).mask != 0)
 }
 
-/// The closest-hit query: each entering ray's closest hit in the blocks, its limit shrunk to it.
-struct Closest<S> {
-    lanes: PhantomData<S>,
+/// The closest-hit query: each entering ray's closest hit in the blocks, its limit shrunk to it; runs
+/// on lanes `NS`, single rays on lanes `TS`.
+struct Closest<NS, TS> {
+    lanes: PhantomData<(NS, TS)>,
     best: [Option<(TriangleHit, u32)>; PACKET_SIZE],
 }
 
-impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Closest<S> {
+impl<NS: Simd<W>, TS: Simd<P>, const W: usize, const P: usize> RayAtLeaf<W, P> for Closest<NS, TS> {
     #[inline(always)]
     unsafe fn visit(&mut self, leaf: &[TriPacket<P>], packet: &mut RayPacket, r: usize) -> bool {
         let (ray, t_min) = (&packet.watertight[r], packet.t_min[r]);
-        closest_in_blocks::<S, P>(leaf, ray, t_min, &mut packet.t_max[r], &mut self.best[r])
+        closest_in_blocks::<TS, P>(leaf, ray, t_min, &mut packet.t_max[r], &mut self.best[r])
+    }
+
+    #[inline(always)]
+    unsafe fn visit_runs(
+        &mut self,
+        leaf: &[TriPacket<P>],
+        packet: &mut RayPacket,
+        rays: u64,
+    ) -> bool {
+        closest_in_leaf::<NS, W, P>(leaf, packet, rays, &mut self.best)
     }
 
     #[inline(always)]
@@ -213,19 +242,30 @@ impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Closest<S> {
     }
 }
 
-/// The any-hit query: an entering ray that hits a block is done.
-struct Any<S> {
-    lanes: PhantomData<S>,
+/// The any-hit query: an entering ray that hits a triangle is done; lanes as [`Closest`].
+struct Any<NS, TS> {
+    lanes: PhantomData<(NS, TS)>,
     alive: u64,
 }
 
-impl<S: Simd<P>, const P: usize> RayAtLeaf<P> for Any<S> {
+impl<NS: Simd<W>, TS: Simd<P>, const W: usize, const P: usize> RayAtLeaf<W, P> for Any<NS, TS> {
     #[inline(always)]
     unsafe fn visit(&mut self, leaf: &[TriPacket<P>], packet: &mut RayPacket, r: usize) -> bool {
         let (ray, t_min, t_max) = (&packet.watertight[r], packet.t_min[r], packet.t_max[r]);
-        if any_in_blocks::<S, P>(leaf, ray, t_min, t_max) {
+        if any_in_blocks::<TS, P>(leaf, ray, t_min, t_max) {
             self.alive &= !(1u64 << r);
         }
+        false
+    }
+
+    #[inline(always)]
+    unsafe fn visit_runs(
+        &mut self,
+        leaf: &[TriPacket<P>],
+        packet: &mut RayPacket,
+        rays: u64,
+    ) -> bool {
+        self.alive &= !any_in_leaf::<NS, W, P>(leaf, packet, rays);
         false
     }
 
@@ -249,7 +289,7 @@ pub(crate) unsafe fn closest_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, co
 ) {
     let mut leaves = Leaves {
         blocks,
-        query: Closest::<TS> {
+        query: Closest::<NS, TS> {
             lanes: PhantomData,
             best: [None; PACKET_SIZE],
         },
@@ -273,7 +313,7 @@ pub(crate) unsafe fn any_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, const 
 ) {
     let mut leaves = Leaves {
         blocks,
-        query: Any::<TS> {
+        query: Any::<NS, TS> {
             lanes: PhantomData,
             alive: packet.lanes(),
         },

@@ -32,8 +32,11 @@ pub(crate) struct RayPacket {
     pub t_min: [f32; PACKET_SIZE],
     /// Each ray's limit: its `t_max`, then its closest hit so far.
     pub t_max: [f32; PACKET_SIZE],
-    /// Each ray's constants for the triangle test.
+    /// Each ray's constants for the triangle test, and the same in columns (`sx`, `sy`, `sz`) with the
+    /// rays of each dominant axis ([`WatertightRay::kz`]) as masks, for tests of several rays at once.
     pub watertight: [WatertightRay; PACKET_SIZE],
+    pub shear: [[f32; PACKET_SIZE]; 3],
+    pub kz_lanes: [u64; 3],
     /// Per axis, the row of a node holding the near and the far plane (the same for every ray).
     pub near: [usize; 3],
     pub far: [usize; 3],
@@ -58,6 +61,8 @@ impl RayPacket {
             t_min: [f32::INFINITY; PACKET_SIZE],
             t_max: [f32::NEG_INFINITY; PACKET_SIZE],
             watertight: [none; PACKET_SIZE],
+            shear: [[1.0; PACKET_SIZE]; 3],
+            kz_lanes: [0; 3],
             near: [0, 1, 2],
             far: [3, 4, 5],
             origin_near: [0.0; 3],
@@ -95,6 +100,7 @@ impl RayPacket {
             start(first.inv_direction_far()),
         );
         let mut t_min_low = f32::INFINITY;
+        self.kz_lanes = [0; 3];
         for (i, ray) in rays.iter().enumerate() {
             let (d, cos) = (ray.direction, ray.direction.dot(d0));
             if !ray.is_valid()
@@ -115,7 +121,10 @@ impl RayPacket {
             self.t_min[i] = ray.t_min;
             self.t_max[i] = ray.t_max;
             t_min_low = t_min_low.min(ray.t_min);
-            self.watertight[i] = WatertightRay::new(ray);
+            let w = WatertightRay::new(ray);
+            self.watertight[i] = w;
+            [self.shear[0][i], self.shear[1][i], self.shear[2][i]] = [w.sx, w.sy, w.sz];
+            self.kz_lanes[w.kz] |= 1 << i;
         }
         let bounds = |(lo, hi): (Vec3A, Vec3A)| Aabb::new(lo.into(), hi.into());
         let (origins, inv, inv_far) = (bounds(origins), bounds(inv), bounds(inv_far));
@@ -326,7 +335,10 @@ pub(crate) unsafe fn rays_entering<S: Simd<W>, const W: usize>(
 
 /// The `W` rays from `first` of a per-ray array.
 #[inline(always)]
-unsafe fn ray_lanes<S: Simd<W>, const W: usize>(a: &[f32; PACKET_SIZE], first: usize) -> S::F {
+pub(crate) unsafe fn ray_lanes<S: Simd<W>, const W: usize>(
+    a: &[f32; PACKET_SIZE],
+    first: usize,
+) -> S::F {
     debug_assert!(first + W <= PACKET_SIZE);
     // SAFETY: `first + W <= PACKET_SIZE`: the `W` floats lie in the array.
     S::load(&*a.as_ptr().add(first).cast::<[f32; W]>())
