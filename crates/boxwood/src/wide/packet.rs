@@ -58,7 +58,9 @@ impl<const P: usize> TriPacket<P> {
 
     /// The corners of the triangle in `lane` (NaN for a degenerate one, as packed).
     pub fn corners_of(&self, lane: usize) -> [Vec3; 3] {
+        // `each_ref`: mapping the array itself copies it, with 512-bit moves in an AVX-512 entry point.
         self.corners
+            .each_ref()
             .map(|c| Vec3::new(c[0][lane], c[1][lane], c[2][lane]))
     }
 

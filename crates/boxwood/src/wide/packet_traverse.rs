@@ -319,7 +319,15 @@ pub(crate) unsafe fn any_packet<NS: Simd<W>, TS: Simd<P>, const W: usize, const 
         },
     };
     traverse_packet::<NS, W, P, false>(nodes, depth, packet, &mut leaves);
+    write_occluded(leaves.query.alive, out);
+}
+
+/// `out[i]` is whether ray `i` is done (its bit of `alive` clear). Out of line: inlined into a SIMD
+/// entry point compiled for AVX-512, this loop is vectorised with 512-bit registers, which lower the
+/// clock of many Xeons for what follows.
+#[inline(never)]
+fn write_occluded(alive: u64, out: &mut [bool]) {
     for (i, o) in out.iter_mut().enumerate() {
-        *o = leaves.query.alive & (1u64 << i) == 0;
+        *o = alive & (1u64 << i) == 0;
     }
 }

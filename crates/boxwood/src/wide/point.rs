@@ -285,18 +285,21 @@ unsafe fn closest<NS: Simd<W>, TS: Simd<B>, const W: usize>(
         // The next entry that can still hold something nearer.
         match std::iter::from_fn(|| stack.pop()).find(|e| e.t_near <= limit) {
             Some(e) => current = e,
-            None => {
-                return best.map(|(b, lane)| {
-                    let c = closest_point_on_triangle(point, &blocks[b].corners_of(lane));
-                    NearestTriangle {
-                        distance_squared: (point - c.point).length_squared(),
-                        prim: blocks[b].prims[lane],
-                        point: c,
-                        block: b,
-                    }
-                })
-            }
+            None => return best.map(|(b, lane)| nearest_in(blocks, b, lane, point)),
         }
+    }
+}
+
+/// The answer for the triangle at `lane` of block `b`. Out of line: inlined into the AVX-512 entry
+/// point, reading the corners compiles to 512-bit moves, which lower the clock of many Xeons.
+#[inline(never)]
+fn nearest_in(blocks: &[PointBlock], b: usize, lane: usize, point: Vec3) -> NearestTriangle {
+    let c = closest_point_on_triangle(point, &blocks[b].corners_of(lane));
+    NearestTriangle {
+        distance_squared: (point - c.point).length_squared(),
+        prim: blocks[b].prims[lane],
+        point: c,
+        block: b,
     }
 }
 

@@ -67,7 +67,9 @@ impl PointBlock {
     /// The corners of the triangle in `lane`.
     #[inline]
     pub fn corners_of(&self, lane: usize) -> [Vec3; 3] {
+        // `each_ref`: mapping the array itself copies it, with 512-bit moves in an AVX-512 entry point.
         self.corners
+            .each_ref()
             .map(|c| Vec3::new(c[0][lane], c[1][lane], c[2][lane]))
     }
 
