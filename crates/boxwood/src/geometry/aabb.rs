@@ -22,6 +22,10 @@ pub struct Aabb {
     pub max: Vec3,
 }
 
+// SAFETY: two `Vec3`s of `f32`, for which all-zero bits are a valid value. Lets large buffers of boxes
+// come from zeroed pages, mapped only when written (the refit's block boxes).
+unsafe impl bytemuck::Zeroable for Aabb {}
+
 impl Default for Aabb {
     fn default() -> Self {
         Self::EMPTY

@@ -69,7 +69,10 @@ impl TriangleMesh {
 
     /// The three corners of triangle `i`.
     pub fn triangle(&self, i: usize) -> [Vec3; 3] {
-        self.indices[i].map(|k| self.positions[k as usize])
+        let [a, b, c] = self.indices[i];
+        // SAFETY: `new` checked every index against the positions, and neither changes after.
+        let corner = |k: u32| unsafe { *self.positions.get_unchecked(k as usize) };
+        [corner(a), corner(b), corner(c)]
     }
 
     /// The box of every vertex referenced by a triangle (unreferenced vertices do not count).

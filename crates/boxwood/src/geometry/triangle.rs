@@ -164,17 +164,10 @@ fn axis_y<const KZ: usize>(v: Vec3) -> f32 {
     }
 }
 
-/// True when the triangle has no area at `f64` precision (repeated or collinear vertices). Such triangles
-/// stay in a mesh, keep their index and are never hit.
-pub fn is_degenerate([v0, v1, v2]: [Vec3; 3]) -> bool {
-    let e1 = v1.as_dvec3() - v0.as_dvec3();
-    let e2 = v2.as_dvec3() - v0.as_dvec3();
-    e1.cross(e2) == glam::DVec3::ZERO
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::is_degenerate;
 
     fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3]) -> Option<TriangleHit> {
         intersect_triangle(

@@ -44,15 +44,23 @@ impl<const P: usize> TriPacket<P> {
     /// Stores the corners of the triangle in `lane`, NaN if it is degenerate.
     #[inline]
     pub(crate) fn set_corners(&mut self, lane: usize, tri: [Vec3; 3]) {
-        let tri = if is_degenerate(tri) {
-            [Vec3::NAN; 3]
-        } else {
-            tri
-        };
-        for (corner, v) in tri.iter().enumerate() {
-            for axis in 0..3 {
-                self.corners[corner][axis][lane] = v[axis];
-            }
+        self.store_corners(
+            lane,
+            if is_degenerate(tri) {
+                [Vec3::NAN; 3]
+            } else {
+                tri
+            },
+        );
+    }
+
+    /// Stores `tri` in `lane` as it is (NaN for a degenerate triangle, as the caller decided).
+    #[inline]
+    pub(crate) fn store_corners(&mut self, lane: usize, tri: [Vec3; 3]) {
+        for (corner, v) in self.corners.iter_mut().zip(tri) {
+            corner[0][lane] = v.x;
+            corner[1][lane] = v.y;
+            corner[2][lane] = v.z;
         }
     }
 

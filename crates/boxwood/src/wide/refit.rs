@@ -16,8 +16,9 @@ use super::collapse::{BLOCK_COST, NODE_COST};
 use super::node::WideNode;
 use super::packet::TriPacket;
 use super::tree::WideBvh;
+use crate::geometry::is_degenerate_a;
 use crate::parallel::join;
-use crate::prefetch::prefetch;
+use crate::prefetch::{prefetch, prefetch_at};
 use crate::scene::TreeCost;
 use crate::{Aabb, TriangleMesh};
 
@@ -31,6 +32,11 @@ const MIN_PARALLEL_NODES: usize = 1 << 10;
 /// Blocks ahead of the one repacked next whose triangles' corners, twice as far ahead whose triangles'
 /// vertex indices, and four times as far ahead which blocks themselves, are asked for.
 const PREFETCH_BLOCKS: usize = 8;
+
+/// Nodes ahead of the one the node pass refits next whose leaves' block boxes, and twice as far ahead
+/// which nodes themselves, are asked for: in a profile of a one-thread refit of dragon, a third of the
+/// pass's samples were on loads of block boxes and a sixth on loads of nodes.
+const NODES_AHEAD: usize = 4;
 
 /// What a refit writes besides the tree, kept from frame to frame so that it allocates nothing.
 #[derive(Clone, Debug, Default)]
@@ -53,7 +59,11 @@ impl<const W: usize, const P: usize> WideBvh<W, P> {
         if boxes.degenerate.len() != blocks * P {
             boxes.degenerate = bytemuck::zeroed_vec(blocks * P);
         }
-        boxes.blocks.resize(blocks, Aabb::EMPTY);
+        if boxes.blocks.len() != blocks {
+            // Zeroed pages: the first refit maps them as its tasks write them, in parallel, rather
+            // than one thread filling them first (every entry is written before it is read).
+            boxes.blocks = bytemuck::zeroed_vec(blocks);
+        }
         let repack_all = |((packets, block_boxes), degenerate): RepackTask<'_, P>| {
             repack_run(packets, block_boxes, degenerate, mesh)
         };
@@ -137,6 +147,12 @@ fn refit_subtree<const W: usize>(
         // Reverse order visits children first, as every node's children come after it.
         let mut cost = 0.0;
         for i in (0..below.len()).rev() {
+            if let Some(ahead) = i.checked_sub(NODES_AHEAD) {
+                prefetch_leaves(&below[ahead], blocks);
+            }
+            if let Some(far) = i.checked_sub(2 * NODES_AHEAD) {
+                prefetch(below, far);
+            }
             let (head, tail) = below.split_at_mut(i + 1);
             refit_node(&mut head[i], tail, base + i + 1, blocks);
             cost += node_cost(&head[i]);
@@ -234,6 +250,15 @@ fn interior_children<const W: usize>(node: &WideNode<W>) -> ([u32; W], usize) {
     (children, len)
 }
 
+/// Asks for the block boxes of `node`'s leaves.
+fn prefetch_leaves<const W: usize>(node: &WideNode<W>, blocks: &[Aabb]) {
+    for lane in 0..W {
+        if node.count[lane] > 0 {
+            prefetch(blocks, node.child[lane] as usize);
+        }
+    }
+}
+
 /// New boxes for `node`'s lanes: a leaf's from its blocks' boxes, an interior child's from that
 /// child's lanes (in `after`, which starts at global index `base`, refitted already).
 #[inline]
@@ -245,7 +270,10 @@ fn refit_node<const W: usize>(
 ) {
     for lane in 0..W {
         let (child, count) = (node.child[lane] as usize, node.count[lane] as usize);
-        let b = if count > 0 {
+        let b = if count == 1 {
+            // Most leaves: the union of one box is that box, bit for bit.
+            blocks[child]
+        } else if count > 0 {
             let (lo, hi) = blocks[child..child + count]
                 .iter()
                 .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), b| {
@@ -305,7 +333,8 @@ fn prefetch_ahead<const P: usize>(packets: &[TriPacket<P>], i: usize, mesh: &Tri
         for &p in &near.prims {
             if let Some(tri) = indices.get(p as usize) {
                 for &v in tri {
-                    prefetch(positions, v as usize);
+                    // A mesh's indices are in range (`TriangleMesh::new`): no check needed.
+                    prefetch_at(positions.as_ptr().wrapping_add(v as usize));
                 }
             }
         }
@@ -332,10 +361,11 @@ fn repack<const P: usize>(
         let e = max - min;
         *area += (e.x * e.y + e.y * e.z + e.z * e.x) as f64;
         (lo, hi) = (lo.min(min), hi.max(max));
-        packet.set_corners(lane, corners);
-        // The mesh's corners are finite, so NaN marks a triangle the block stores as degenerate.
-        if packet.corners[0][0][lane].is_nan() {
+        if is_degenerate_a([a, b, c]) {
+            packet.store_corners(lane, [Vec3::NAN; 3]);
             *degenerate = [min.x, min.y, min.z, max.x, max.y, max.z];
+        } else {
+            packet.store_corners(lane, corners);
         }
     }
     Aabb::new(lo.into(), hi.into())
