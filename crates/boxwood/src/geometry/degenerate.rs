@@ -25,7 +25,8 @@ const ABSOLUTE: f32 = 1.0 / (1u128 << 99) as f32;
 /// stay in a mesh, keep their index and are never hit.
 #[inline]
 pub fn is_degenerate(tri: [Vec3; 3]) -> bool {
-    is_degenerate_a(tri.map(Vec3A::from))
+    // Indexed: `tri.map` would build the array through memory.
+    is_degenerate_a([0, 1, 2].map(|k| Vec3A::from(tri[k])))
 }
 
 /// [`is_degenerate`] of corners already in vector registers.

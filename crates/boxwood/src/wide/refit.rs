@@ -356,7 +356,9 @@ fn repack<const P: usize>(
         let corners = mesh.triangle(packet.prims[lane] as usize);
         // In vector registers: the same minima and maxima as `Aabb::from_points` (the corners are
         // finite), and the same half area as `Aabb::half_area`, operation for operation.
-        let [a, b, c] = corners.map(Vec3A::from);
+        // Indexed rather than `corners.map(Vec3A::from)`, which builds the array through memory:
+        // 11 M more instructions a frame on dragon.
+        let [a, b, c] = [0, 1, 2].map(|k| Vec3A::from(corners[k]));
         let (min, max) = (a.min(b).min(c), a.max(b).max(c));
         let e = max - min;
         *area += (e.x * e.y + e.y * e.z + e.z * e.x) as f64;
