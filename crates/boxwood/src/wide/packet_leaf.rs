@@ -5,7 +5,7 @@
 //! against the limit the ones before left, kept in a register), which keeps the nearest hit and, among
 //! equals, the first, as the block test's choice does.
 //!
-//! Worth it only where a run holds several rays ([`DENSE_RUN`]): a run of one or two rays costs a full
+//! Worth it only where a run holds several rays ([`DENSE_RUN`]): a run of one to three rays costs a full
 //! vector test per triangle, where the single-ray block test covers four triangles per vector test.
 
 use super::lanes::Simd;
@@ -28,8 +28,8 @@ pub(crate) fn dense_rays<const W: usize>(packet: &RayPacket, rays: u64) -> u64 {
 }
 
 /// The runs of `W` bits of `bits` that hold at least [`DENSE_RUN`] set bits, by counting all runs at
-/// once in the bits themselves (a loop over the runs compiles to 512-bit vector code, see
-/// [`RayPacket::load`]).
+/// once in the bits themselves: a loop over the runs compiles to 512-bit vector code in the AVX-512
+/// entry point, and code using 512-bit registers runs at a lower clock on many Xeons.
 #[inline(always)]
 fn dense_runs<const W: usize>(bits: u64) -> u64 {
     const { assert!(W == 4 || W == 8) };
@@ -79,7 +79,7 @@ pub(crate) unsafe fn closest_in_leaf<S: Simd<W>, const W: usize, const P: usize>
                     if m == 0 {
                         continue;
                     }
-                    // The products `LaneHits::hit` forms for a block's nearest hit.
+                    // The products `BlockHits::nearest` forms for a block's nearest hit.
                     t_max = S::select(m, hits.t, t_max);
                     u = S::select(m, S::mul(hits.v, hits.inv_det), u);
                     v = S::select(m, S::mul(hits.w, hits.inv_det), v);
@@ -243,8 +243,8 @@ mod tests {
     use crate::test_rng::TestRng;
     use crate::{Aabb, Ray};
 
-    /// Triangles on an integer grid in front of a tile of rays through grid points (so edge functions
-    /// round to exactly zero, the `f64` path), some tilted, some degenerate; the tile's rays spread a
+    /// Triangles on an integer grid in front of a tile of rays through half-grid points (so that edge
+    /// functions are often exactly zero, the `f64` path), some rays tilted, one triangle degenerate; the tile's rays spread a
     /// little around `axis`, so some runs mix dominant axes when `axis` is diagonal.
     fn case(rng: &mut TestRng, axis: Vec3) -> (Vec<TriPacket<4>>, Vec<Ray>) {
         let grid = |rng: &mut TestRng| (rng.signed() * 3.0).round();
