@@ -63,51 +63,45 @@ pub(crate) unsafe fn closest_in_leaf<S: Simd<W>, const W: usize, const P: usize>
     best: &mut [Option<(TriangleHit, u32)>; PACKET_SIZE],
 ) -> bool {
     let mut shrank = false;
-    for kz in 0..3 {
-        for first in (0..PACKET_SIZE).step_by(W) {
-            let lanes = run_lanes::<W>(rays & packet.kz_lanes[kz], first);
-            if lanes == 0 {
-                continue;
-            }
-            let run = Run::<S, W>::new(packet, first, kz);
-            let (mut t_max, mut u, mut v) = (run.t_max, S::splat(0.0), S::splat(0.0));
-            let (mut found, mut prim) = (0u32, [0u32; W]);
-            for block in blocks {
-                for lane in 0..block.len() {
-                    let hits = run.test(block, lane, t_max);
-                    let m = hits.mask & lanes;
-                    if m == 0 {
-                        continue;
-                    }
-                    // The products `BlockHits::nearest` forms for a block's nearest hit.
-                    t_max = S::select(m, hits.t, t_max);
-                    u = S::select(m, S::mul(hits.v, hits.inv_det), u);
-                    v = S::select(m, S::mul(hits.w, hits.inv_det), v);
-                    found |= m;
-                    let mut rest = m;
-                    while rest != 0 {
-                        prim[rest.trailing_zeros() as usize] = block.prims[lane];
-                        rest &= rest - 1;
-                    }
+    for (kz, first, lanes) in Runs::<W>::new(packet, rays) {
+        let run = Run::<S, W>::new(packet, first, kz);
+        let (mut t_max, mut u, mut v) = (run.t_max, S::splat(0.0), S::splat(0.0));
+        let (mut found, mut prim) = (0u32, [0u32; W]);
+        for block in blocks {
+            for lane in 0..block.len() {
+                let hits = run.test(block, lane, t_max);
+                let m = hits.mask & lanes;
+                if m == 0 {
+                    continue;
+                }
+                // The products `BlockHits::nearest` forms for a block's nearest hit.
+                t_max = S::select(m, hits.t, t_max);
+                u = S::select(m, S::mul(hits.v, hits.inv_det), u);
+                v = S::select(m, S::mul(hits.w, hits.inv_det), v);
+                found |= m;
+                let mut rest = m;
+                while rest != 0 {
+                    prim[rest.trailing_zeros() as usize] = block.prims[lane];
+                    rest &= rest - 1;
                 }
             }
-            if found == 0 {
-                continue;
-            }
-            shrank = true;
-            let (t, u, v) = (S::store(t_max), S::store(u), S::store(v));
-            let mut rest = found;
-            while rest != 0 {
-                let l = rest.trailing_zeros() as usize;
-                rest &= rest - 1;
-                packet.t_max[first + l] = t[l];
-                let hit = TriangleHit {
-                    t: t[l],
-                    u: u[l],
-                    v: v[l],
-                };
-                best[first + l] = Some((hit, prim[l]));
-            }
+        }
+        if found == 0 {
+            continue;
+        }
+        shrank = true;
+        let (t, u, v) = (S::store(t_max), S::store(u), S::store(v));
+        let mut rest = found;
+        while rest != 0 {
+            let l = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            packet.t_max[first + l] = t[l];
+            let hit = TriangleHit {
+                t: t[l],
+                u: u[l],
+                v: v[l],
+            };
+            best[first + l] = Some((hit, prim[l]));
         }
     }
     shrank
@@ -125,35 +119,67 @@ pub(crate) unsafe fn any_in_leaf<S: Simd<W>, const W: usize, const P: usize>(
     rays: u64,
 ) -> u64 {
     let mut hit = 0u64;
-    for kz in 0..3 {
-        for first in (0..PACKET_SIZE).step_by(W) {
-            let lanes = run_lanes::<W>(rays & packet.kz_lanes[kz], first);
-            if lanes == 0 {
-                continue;
-            }
-            let run = Run::<S, W>::new(packet, first, kz);
-            let mut open = lanes;
-            'blocks: for block in blocks {
-                for lane in 0..block.len() {
-                    open &= !run.test(block, lane, run.t_max).mask;
-                    if open == 0 {
-                        break 'blocks;
-                    }
+    for (kz, first, lanes) in Runs::<W>::new(packet, rays) {
+        let run = Run::<S, W>::new(packet, first, kz);
+        let mut open = lanes;
+        'blocks: for block in blocks {
+            for lane in 0..block.len() {
+                open &= !run.test(block, lane, run.t_max).mask;
+                if open == 0 {
+                    break 'blocks;
                 }
             }
-            hit |= ((lanes & !open) as u64) << first;
         }
+        hit |= ((lanes & !open) as u64) << first;
     }
     hit
 }
 
-/// The rays of `rays` among the `W` from `first`, as a mask of the run's lanes. (Loops over runs are
-/// written out rather than given a closure: a closure would not inherit the entry point's CPU
-/// features.)
+/// The rays of `rays` among the `W` from `first`, as a mask of the run's lanes.
 #[inline(always)]
 fn run_lanes<const W: usize>(rays: u64, first: usize) -> u32 {
     const { assert!(PACKET_SIZE.is_multiple_of(W) && W <= 32) };
     ((rays >> first) & ((1u64 << W) - 1)) as u32
+}
+
+/// The runs of `W` rays that hold rays of a mask, per dominant axis: `(kz, first, lanes)`, with `lanes`
+/// the mask of the run's rays of axis `kz`. An iterator rather than a helper taking a closure: a
+/// closure would not inherit the entry point's CPU features.
+struct Runs<const W: usize> {
+    rays: [u64; 3],
+    kz: usize,
+    first: usize,
+}
+
+impl<const W: usize> Runs<W> {
+    #[inline(always)]
+    fn new(packet: &RayPacket, rays: u64) -> Self {
+        Self {
+            rays: packet.kz_lanes.map(|k| k & rays),
+            kz: 0,
+            first: 0,
+        }
+    }
+}
+
+impl<const W: usize> Iterator for Runs<W> {
+    type Item = (usize, usize, u32);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        while self.kz < 3 {
+            if self.first >= PACKET_SIZE {
+                (self.kz, self.first) = (self.kz + 1, 0);
+                continue;
+            }
+            let (first, lanes) = (self.first, run_lanes::<W>(self.rays[self.kz], self.first));
+            self.first += W;
+            if lanes != 0 {
+                return Some((self.kz, first, lanes));
+            }
+        }
+        None
+    }
 }
 
 /// The constants of the `W` rays of a packet from `first`, all of dominant axis `kz`: the origin in
