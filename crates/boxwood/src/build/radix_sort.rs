@@ -5,11 +5,15 @@
 //! into its own part of a scratch array, so no two threads write the same slice. Each of the up to
 //! 256 buckets then moves its pieces from every chunk (in chunk order, which keeps the input order
 //! of equal codes) straight to their final place by the next digit, and each run of codes equal in both
-//! digits is sorted there by further MSD passes, small enough to stay in cache (in parallel over
-//! buckets with the `parallel` feature). A digit that is the same for every
-//! code of a bucket is skipped, a bucket of equal codes is done, and small buckets are finished by
-//! insertion sort. Every step is stable, and the codes come in index order, so the result is the
-//! unique order of `(code, index)` whatever the number of threads.
+//! digits is sorted there, in cache (in parallel over buckets with the `parallel` feature).
+//!
+//! A run of codes equal in all but their low `b` bits, of `m` codes with `b + log2 m <= 64`, is sorted
+//! by one comparison sort of single words: those bits above the code's position in the run
+//! (`packed_sort`). Runs of tens to hundreds of codes, the common case after two digits of Morton
+//! codes, cost a fraction of the histogram passes that would otherwise follow (256 buckets for a few
+//! codes each). Longer runs take further MSD passes first. A digit that is the same for every code of
+//! a run is skipped, and a run of equal codes is done. Every step is stable, and the codes come in
+//! index order, so the result is the unique order of `(code, index)` whatever the number of threads.
 //!
 //! Codes and indices are kept in two arrays (12 bytes a pair, not a padded 16-byte struct): the first
 //! pass is bound by memory traffic, and on this kind of machine by the first touch of fresh pages.
@@ -17,7 +21,8 @@
 const DIGIT_BITS: u32 = 8;
 const BUCKETS: usize = 1 << DIGIT_BITS;
 
-/// Below this many codes insertion sort beats a histogram pass.
+/// Buckets of at most this many codes are gathered and sorted whole rather than distributed by the
+/// next digit first.
 const SMALL: usize = 32;
 
 /// Codes per chunk of the first pass.
@@ -268,10 +273,6 @@ struct Scratch {
 impl Scratch {
     /// Sorts the pairs `(codes[k], indices[k])` by code, stably.
     fn sort(&mut self, codes: &mut [u64], indices: &mut [u32]) {
-        if codes.len() <= SMALL {
-            insertion_sort(codes, indices);
-            return;
-        }
         self.codes.resize(codes.len(), 0);
         self.indices.resize(codes.len(), 0);
         msd(
@@ -291,14 +292,26 @@ fn msd(
     scratch_indices: &mut [u32],
 ) {
     let n = codes.len();
-    if n <= SMALL {
-        insertion_sort(codes, indices);
+    if n <= 1 {
         return;
     }
     let first = codes[0];
     let varying = codes.iter().fold(0, |a, &x| a | (x ^ first));
     if varying == 0 {
         return; // equal codes stay in input order
+    }
+    let code_bits = 64 - varying.leading_zeros();
+    let position_bits = 32 - ((n - 1) as u32).leading_zeros();
+    if n <= PACKED_MAX && code_bits + position_bits <= 64 {
+        packed_sort(
+            codes,
+            indices,
+            scratch_codes,
+            scratch_indices,
+            code_bits,
+            position_bits,
+        );
+        return;
     }
     let pairs = std::iter::once((&*codes, &*indices));
     let hist = distribute(pairs, top_digit(varying), scratch_codes, scratch_indices);
@@ -320,18 +333,30 @@ fn msd(
     indices.copy_from_slice(scratch_indices);
 }
 
-/// Stable insertion sort of the pairs by code.
-fn insertion_sort(codes: &mut [u64], indices: &mut [u32]) {
-    for k in 1..codes.len() {
-        let (c, i) = (codes[k], indices[k]);
-        let mut j = k;
-        while j > 0 && codes[j - 1] > c {
-            codes[j] = codes[j - 1];
-            indices[j] = indices[j - 1];
-            j -= 1;
-        }
-        codes[j] = c;
-        indices[j] = i;
+/// Runs of at most this many codes are sorted as single words by comparison.
+const PACKED_MAX: usize = 1 << 16;
+
+/// Sorts codes that agree above their low `code_bits` as one word each: those bits, then the input
+/// position in the low `position_bits`. The words are distinct, so any sort of them gives the stable order.
+fn packed_sort(
+    codes: &mut [u64],
+    indices: &mut [u32],
+    keys: &mut [u64],
+    scratch_indices: &mut [u32],
+    code_bits: u32,
+    position_bits: u32,
+) {
+    let low = u64::MAX >> (64 - code_bits);
+    let high = codes[0] & !low;
+    for (k, (key, &code)) in keys.iter_mut().zip(codes.iter()).enumerate() {
+        *key = ((code & low) << position_bits) | k as u64;
+    }
+    scratch_indices.copy_from_slice(indices);
+    keys.sort_unstable();
+    let position = (1u64 << position_bits) - 1;
+    for ((code, index), &key) in codes.iter_mut().zip(indices.iter_mut()).zip(keys.iter()) {
+        *code = high | (key >> position_bits);
+        *index = scratch_indices[(key & position) as usize];
     }
 }
 
@@ -363,6 +388,8 @@ mod tests {
             check((0..n).map(|_| s.next_u64() % 7).collect());
             check((0..n).map(|_| (s.next_u64() % 5) << 40).collect());
             check(vec![42; n]);
+            // Runs longer than `PACKED_MAX` that differ only in their low bits.
+            check((0..n).map(|i| ((i as u64 % 3) << 50) | (s.next_u64() >> 44)).collect());
             check((0..n as u64).rev().collect());
             check((0..n).map(|_| s.next_u64()).collect()); // top bit too
                                                            // One huge bucket and a few stragglers: skewed input.

@@ -19,6 +19,9 @@
 //! The tree is the one [`super::hierarchy`] and [`super::layout`] give (the tests compare them), and it
 //! depends on nothing but the sorted codes: not on the ranges, nor on the threads.
 
+use bytemuck::Zeroable;
+use glam::Vec4;
+
 use super::{delta, half_area};
 use crate::build::BuildConfig;
 use crate::prefetch::prefetch_at;
@@ -32,49 +35,69 @@ const _: () = assert!(SWEEP_MAX > 255);
 /// How many primitives ahead of its work a sweep asks for their boxes.
 const PREFETCH_AHEAD: usize = 16;
 
-/// [`Open::children`] of a leaf.
-const NO_CHILDREN: u32 = u32::MAX;
-
 /// A node of the sweep: finished itself, waiting for its parent.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Zeroable)]
+#[repr(C)]
 struct Open {
-    bounds: Aabb,
-    first: u32,
-    count: u32,
+    /// The node's record as it is written (the two halves of a [`Node`]): its box's lower corner
+    /// with the record's `first` in the last lane (as bits), its upper corner with `count`. An interior
+    /// record's `first` is where its children were written, right then left, in its range's records.
+    lo: Vec4,
+    hi: Vec4,
     /// SAH cost of the subtree, unnormalised. Needed only while `count <= max_leaf_size`, when an
     /// ancestor may still turn the subtree into a leaf.
     cost: f64,
+    /// First sorted position below it.
+    first: u32,
+    /// Primitives below it.
+    count: u32,
     /// Nodes below it in the final tree.
     descendants: u32,
     /// Edges down to its deepest leaf.
     height: u32,
-    /// Where its children were written, right then left, in its range's records; [`NO_CHILDREN`] for
-    /// a leaf.
-    children: u32,
     /// Prefix length of its first key and the previous one; -1 at the start of the range.
     left_delta: i32,
 }
 
 impl Open {
-    /// The node, its descendants written at `block_base` onwards; as a record (`block_base` 0) its
-    /// children stay a position in the records.
-    fn node(&self, block_base: u32) -> Node {
-        if self.children == NO_CHILDREN {
-            Node::leaf(&self.bounds, self.first, self.count)
-        } else {
-            // The children were written last of all the subtree's records, so they come first in its block.
-            let first = block_base + self.descendants - 2 - self.children;
-            Node::interior(&self.bounds, first)
-        }
+    fn is_leaf(&self) -> bool {
+        self.hi.w.to_bits() != 0
     }
 
-    fn record(&self) -> Node {
-        if self.children == NO_CHILDREN {
-            Node::leaf(&self.bounds, self.first, self.count)
-        } else {
-            Node::interior(&self.bounds, self.children)
-        }
+    fn bounds(&self) -> Aabb {
+        Aabb::new(self.lo.truncate(), self.hi.truncate())
     }
+
+    /// The node, its descendants written at `block_base` onwards.
+    fn node(&self, block_base: u32) -> Node {
+        let mut node = self.record();
+        if !self.is_leaf() {
+            // The children were written last of all the subtree's records, so they come first in its block.
+            node.first = block_base + self.descendants - 2 - node.first;
+        }
+        node
+    }
+
+    /// The node as a record: an interior node's children stay a position in the records.
+    #[inline(always)]
+    fn record(&self) -> Node {
+        bytemuck::cast([self.lo, self.hi])
+    }
+}
+
+/// Half area of the box with corners `lo` and `hi` (first three lanes): [`half_area`]'s arithmetic.
+#[inline(always)]
+fn half_area_of(lo: Vec4, hi: Vec4) -> f64 {
+    half_area(&Aabb::new(lo.truncate(), hi.truncate()))
+}
+
+/// `lo` and `hi` with their last lanes set to the bits of a record's `first` and `count`.
+#[inline(always)]
+fn with_fields(lo: Vec4, hi: Vec4, first: u32, count: u32) -> (Vec4, Vec4) {
+    (
+        lo.truncate().extend(f32::from_bits(first)),
+        hi.truncate().extend(f32::from_bits(count)),
+    )
 }
 
 /// Records copied at a time by one thread.
@@ -118,7 +141,7 @@ enum Sub {
 impl Sub {
     fn bounds(&self) -> Aabb {
         match self {
-            Sub::Swept { root, .. } => root.bounds,
+            Sub::Swept { root, .. } => root.bounds(),
             Sub::Split { bounds, .. } => *bounds,
         }
     }
@@ -279,8 +302,10 @@ impl Sweep<'_> {
     /// therefore in the depth-first order of the layout: the children pair, the left subtree, the
     /// right subtree. Interior records keep the position of their children's pair in the records.
     fn sweep(&self, lo: usize, hi: usize, records: &mut [Node]) -> (Open, usize) {
-        // Prefix lengths rise strictly up the stack, and there are at most 96 of them (code and position bits).
-        let mut stack: Vec<Open> = Vec::with_capacity(100);
+        // Prefix lengths rise strictly up the stack, and there are at most 96 of them (code and
+        // position bits): a fixed array, with no growth to check on every push.
+        let mut stack = [Open::zeroed(); 97];
+        let mut depth = 0;
         let mut written = 0;
         for i in (lo..=hi).rev() {
             // The boxes are read in sorted order, that is at random: each asked for well ahead, so
@@ -296,67 +321,75 @@ impl Sweep<'_> {
                 );
             }
             let bounds = self.boxes[self.prim_indices[i] as usize];
+            let (lo_corner, hi_corner) =
+                with_fields(bounds.min.extend(0.0), bounds.max.extend(0.0), i as u32, 1);
             let mut left = Open {
-                bounds,
+                lo: lo_corner,
+                hi: hi_corner,
+                cost: self.intersection * half_area(&bounds),
                 first: i as u32,
                 count: 1,
-                cost: self.intersection * half_area(&bounds),
                 descendants: 0,
                 height: 0,
-                children: NO_CHILDREN,
                 left_delta: if i > lo {
                     delta(self.codes, i, i as i64 - 1)
                 } else {
                     -1
                 },
             };
-            while let Some(right) = stack.pop_if(|r| r.left_delta > left.left_delta) {
-                left = self.merge(left, right, records, &mut written);
+            while depth > 0 && stack[depth - 1].left_delta > left.left_delta {
+                depth -= 1;
+                left = self.merge(&left, &stack[depth], records, &mut written);
             }
-            stack.push(left);
+            stack[depth] = left;
+            depth += 1;
         }
-        debug_assert_eq!(stack.len(), 1);
+        debug_assert_eq!(depth, 1);
         (stack[0], written)
     }
 
     /// The parent of neighbours `left` and `right`: a leaf if the SAH says so, else interior with both
     /// written as records.
-    fn merge(&self, left: Open, right: Open, records: &mut [Node], written: &mut usize) -> Open {
-        let bounds = left.bounds.union(&right.bounds);
+    ///
+    /// Without branches, as the SAH's choice is unpredictable: the two records are written either
+    /// way (a leaf's, past the kept records, are overwritten later), and the parent's fields are chosen.
+    #[inline(always)]
+    fn merge(&self, left: &Open, right: &Open, records: &mut [Node], written: &mut usize) -> Open {
+        let (lo, hi) = (left.lo.min(right.lo), left.hi.max(right.hi));
         let count = left.count + right.count;
-        let mut cost = f64::NAN; // no ancestor of a node this large can become a leaf
-        if count <= self.max_leaf_size {
-            let area = half_area(&bounds);
-            let split_cost = self.traversal * area + left.cost + right.cost;
-            let leaf_cost = self.intersection * count as f64 * area;
-            if leaf_cost <= split_cost {
-                // The records of both subtrees are the last ones written: take them back.
-                *written -= (left.descendants + right.descendants) as usize;
-                return Open {
-                    bounds,
-                    first: left.first,
-                    count,
-                    cost: leaf_cost,
-                    descendants: 0,
-                    height: 0,
-                    children: NO_CHILDREN,
-                    left_delta: left.left_delta,
-                };
-            }
-            cost = split_cost;
-        }
-        records[*written] = right.record();
-        records[*written + 1] = left.record();
-        let children = *written as u32;
-        *written += 2;
+        let area = half_area_of(lo, hi);
+        let split_cost = self.traversal * area + left.cost + right.cost;
+        let leaf_cost = self.intersection * count as f64 * area;
+        // Beyond `max_leaf_size` the cost is never read (no ancestor can become a leaf).
+        let collapse = (count <= self.max_leaf_size) & (leaf_cost <= split_cost);
+        let at = *written;
+        records[at] = right.record();
+        records[at + 1] = left.record();
+        let below = left.descendants + right.descendants;
+        // A leaf takes back the records of both subtrees, the last ones written.
+        *written = if collapse {
+            at - below as usize
+        } else {
+            at + 2
+        };
+        let (first_field, count_field) = if collapse {
+            (left.first, count)
+        } else {
+            (at as u32, 0)
+        };
+        let (lo, hi) = with_fields(lo, hi, first_field, count_field);
         Open {
-            bounds,
+            lo,
+            hi,
+            cost: if collapse { leaf_cost } else { split_cost },
             first: left.first,
             count,
-            cost,
-            descendants: 2 + left.descendants + right.descendants,
-            height: 1 + left.height.max(right.height),
-            children,
+            descendants: if collapse { 0 } else { 2 + below },
+            height: if collapse {
+                0
+            } else {
+                1 + left.height.max(right.height)
+            },
             left_delta: left.left_delta,
         }
     }
