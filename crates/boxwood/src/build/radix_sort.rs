@@ -389,7 +389,11 @@ mod tests {
             check((0..n).map(|_| (s.next_u64() % 5) << 40).collect());
             check(vec![42; n]);
             // Runs longer than `PACKED_MAX` that differ only in their low bits.
-            check((0..n).map(|i| ((i as u64 % 3) << 50) | (s.next_u64() >> 44)).collect());
+            check(
+                (0..n)
+                    .map(|i| ((i as u64 % 3) << 50) | (s.next_u64() >> 44))
+                    .collect(),
+            );
             check((0..n as u64).rev().collect());
             check((0..n).map(|_| s.next_u64()).collect()); // top bit too
                                                            // One huge bucket and a few stragglers: skewed input.

@@ -8,12 +8,14 @@
 //! for bit.
 
 use std::marker::PhantomData;
+use std::mem::MaybeUninit;
 
 use super::lanes::Simd;
 use super::node::WideNode;
 use super::packet::{test_block, PacketRay, TriPacket};
 use super::packet_leaf::{any_in_leaf, closest_in_leaf, dense_rays};
 use super::ray_packet::{rays_entering, test_node_packet, PacketBounds, RayPacket, PACKET_SIZE};
+use super::stack::{stack_buffer, WideStack, INLINE};
 use crate::geometry::{TriangleHit, WatertightRay};
 use crate::prefetch::prefetch;
 
@@ -116,7 +118,11 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
     let mut alive = packet.lanes();
     let mut t_max = packet.t_max_high::<S, W>();
     // Each level leaves at most W - 1 siblings behind.
-    let mut stack = Vec::with_capacity((depth as usize + 1) * (W - 1) + 2);
+    let needed = (depth as usize + 1) * (W - 1) + 2;
+    let mut inline = [const { MaybeUninit::<PacketEntry>::uninit() }; INLINE];
+    let mut heap = Vec::new();
+    let mut stack = WideStack::over(stack_buffer(needed, &mut inline, &mut heap));
+    // SAFETY (every push): the stack holds `needed` entries, more than the traversal ever keeps.
     stack.push(PacketEntry {
         node: 0,
         count: 0,
@@ -145,30 +151,34 @@ unsafe fn traverse_packet<S: Simd<W>, const W: usize, const P: usize, const NEAR
             continue;
         }
         let n = &nodes[e.node as usize];
-        let (mut mask, t_near) =
+        let (mask, t_near_lanes) =
             test_node_packet::<S, W>(&n.bounds, &bounds, &packet.near, &packet.far, t_max);
-        let t_near = S::store(t_near);
-        let from = stack.len();
-        while mask != 0 {
-            let lane = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
+        let t_near = S::store(t_near_lanes);
+        let entry = |lane: u32| {
+            let lane = lane as usize;
             let (child, count) = (n.child[lane], n.count[lane]);
             if count == 0 {
                 prefetch(nodes, child as usize);
             } else {
                 prefetch(leaves.blocks, child as usize);
             }
-            stack.push(PacketEntry {
+            PacketEntry {
                 node: child,
                 count,
                 t_near: t_near[lane],
                 parent: e.node,
                 lane: lane as u32,
-            });
-        }
-        if NEAREST_FIRST && stack.len() - from > 1 {
+            }
+        };
+        if NEAREST_FIRST {
             // Nearest last, so it pops first.
-            stack[from..].sort_unstable_by(|a, b| b.t_near.total_cmp(&a.t_near));
+            stack.push_nearest_last::<S, W>(mask, t_near_lanes, &t_near, entry);
+        } else {
+            let mut rest = mask;
+            while rest != 0 {
+                stack.push(entry(rest.trailing_zeros()));
+                rest &= rest - 1;
+            }
         }
     }
 }

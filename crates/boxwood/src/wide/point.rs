@@ -21,7 +21,7 @@ use glam::Vec3;
 use super::lanes::{Lanes, Scalar, Simd, Width};
 use super::point_tree::{PointBlock, PointNode, PointTree, BLOCK_LANES as B};
 use super::simd::SimdPath;
-use super::stack::WideStack;
+use super::stack::{stack_buffer, WideStack};
 use crate::geometry::{closest_point_on_triangle, TrianglePoint};
 use std::mem::MaybeUninit;
 
@@ -233,12 +233,7 @@ unsafe fn closest<NS: Simd<W>, TS: Simd<B>, const W: usize>(
     let needed = (tree.depth as usize + 1) * (W - 1) + 2;
     let mut inline = [const { MaybeUninit::<Entry>::uninit() }; STACK_INLINE];
     let mut heap = Vec::new();
-    let mut stack = WideStack::over(if needed <= STACK_INLINE {
-        &mut inline
-    } else {
-        heap.resize(needed, MaybeUninit::uninit());
-        &mut heap
-    });
+    let mut stack = WideStack::over(stack_buffer(needed, &mut inline, &mut heap));
     let mut current = Entry {
         node: 0,
         count: 0,

@@ -11,24 +11,24 @@ use super::lanes::Simd;
 use crate::query::Entry;
 
 /// Entries held without allocating: enough for a BVH8 of depth 18 or a BVH4 of depth 42.
-const INLINE: usize = 128;
+pub(super) const INLINE: usize = 128;
 
 /// A stack over a buffer that holds every entry the traversal can push.
-pub(super) struct WideStack<'a> {
-    base: *mut Entry,
+pub(super) struct WideStack<'a, T = Entry> {
+    base: *mut T,
     len: usize,
     #[cfg(debug_assertions)]
     capacity: usize,
-    _buffer: PhantomData<&'a mut [MaybeUninit<Entry>]>,
+    _buffer: PhantomData<&'a mut [MaybeUninit<T>]>,
 }
 
-impl WideStack<'_> {
+impl<T> WideStack<'_, T> {
     /// Pushes `e`.
     ///
     /// # Safety
     /// The stack must hold fewer entries than the `needed` it was made with.
     #[inline(always)]
-    pub unsafe fn push(&mut self, e: Entry) {
+    pub unsafe fn push(&mut self, e: T) {
         #[cfg(debug_assertions)]
         assert!(self.len < self.capacity, "wide traversal stack overflow");
         self.base.add(self.len).write(e);
@@ -40,7 +40,7 @@ impl WideStack<'_> {
     /// # Safety
     /// The stack must hold fewer entries than the `needed` it was made with.
     #[inline(always)]
-    pub unsafe fn push_if(&mut self, e: Entry, keep: bool) {
+    pub unsafe fn push_if(&mut self, e: T, keep: bool) {
         #[cfg(debug_assertions)]
         assert!(self.len < self.capacity, "wide traversal stack overflow");
         self.base.add(self.len).write(e);
@@ -48,7 +48,7 @@ impl WideStack<'_> {
     }
 
     #[inline(always)]
-    pub fn pop(&mut self) -> Option<Entry> {
+    pub fn pop(&mut self) -> Option<T> {
         if self.len == 0 {
             return None;
         }
@@ -73,7 +73,7 @@ impl WideStack<'_> {
         hits: u32,
         t_lanes: S::F,
         t: &[f32; W],
-        mut entry: impl FnMut(u32) -> Entry,
+        mut entry: impl FnMut(u32) -> T,
     ) {
         #[cfg(debug_assertions)]
         assert!(self.len + hits.count_ones() as usize <= self.capacity);
@@ -122,11 +122,27 @@ pub(super) fn with_stack<R>(needed: usize, f: impl FnOnce(&mut WideStack<'_>) ->
     f(&mut WideStack::over(buffer))
 }
 
-impl<'a> WideStack<'a> {
+/// An uninitialised buffer for `needed` entries: `inline` when they fit, else `heap`, grown to that
+/// size. For a caller that cannot use [`with_stack`] (see [`WideStack::over`]).
+#[inline(always)]
+pub(super) fn stack_buffer<'a, T>(
+    needed: usize,
+    inline: &'a mut [MaybeUninit<T>],
+    heap: &'a mut Vec<MaybeUninit<T>>,
+) -> &'a mut [MaybeUninit<T>] {
+    if needed <= inline.len() {
+        inline
+    } else {
+        heap.resize_with(needed, MaybeUninit::uninit);
+        heap
+    }
+}
+
+impl<'a, T> WideStack<'a, T> {
     /// An empty stack over `buffer`, for a caller that cannot pass its work as a closure (a closure
     /// does not inherit the caller's `#[target_feature]`s, so its SIMD intrinsics would not inline).
     #[inline(always)]
-    pub fn over(buffer: &'a mut [MaybeUninit<Entry>]) -> Self {
+    pub fn over(buffer: &'a mut [MaybeUninit<T>]) -> Self {
         WideStack {
             base: buffer.as_mut_ptr().cast(),
             len: 0,
