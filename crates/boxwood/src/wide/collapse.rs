@@ -19,6 +19,7 @@ use glam::Vec3;
 use super::node::WideNode;
 use super::packet::TriPacket;
 use crate::parallel::{join, map_indices};
+use crate::prefetch::prefetch;
 use crate::{Bvh, TriangleMesh};
 
 /// SAH weight of one wide-node test.
@@ -245,6 +246,7 @@ impl<const W: usize, const P: usize> Collapser<'_, W, P> {
         first_block: u32,
     ) -> (WideNode<W>, [usize; W], usize, usize) {
         let (children, len) = self.plan.children::<W>(self.bvh, binary);
+        self.prefetch_leaves(&children[..len]);
         let mut node = WideNode::empty();
         let mut interior = [0usize; W];
         let (mut interior_len, mut used) = (0, 0);
@@ -268,17 +270,51 @@ impl<const W: usize, const P: usize> Collapser<'_, W, P> {
     /// Packs the triangles of the binary subtree at `binary` (a leaf of the wide tree), in BVH order
     /// (left subtree first), `P` to a block, into `out` (exactly its blocks).
     fn pack_leaf(&self, binary: usize, out: &mut [TriPacket<P>]) {
-        let (nodes, ids) = (self.bvh.nodes(), self.bvh.prim_indices());
         let mut lane_buf = [(0u32, [Vec3::ZERO; 3]); P];
         let (mut lanes, mut next) = (0, 0);
-        let mut push = |id: u32| {
+        self.for_each_prim(binary, |id| {
             lane_buf[lanes] = (id, self.mesh.triangle(id as usize));
             lanes += 1;
             if lanes == P {
                 out[next] = TriPacket::pack(&lane_buf);
                 (lanes, next) = (0, next + 1);
             }
+        });
+        if lanes > 0 {
+            out[next] = TriPacket::pack(&lane_buf[..lanes]);
+        }
+    }
+
+    /// Asks for what packing the leaves among `children` (a wide node's) reads from the mesh: the
+    /// triangles lie in tree order, scattered over the mesh, and a profile of the collapse had a third
+    /// of `pack_leaf`'s samples on the load of a triangle's vertex indices. So all the leaves'
+    /// indices are asked for at once, then (once they arrive) their vertices, rather than one
+    /// triangle's chain of loads at a time.
+    fn prefetch_leaves(&self, children: &[usize]) {
+        let (indices, positions) = (self.mesh.indices(), self.mesh.positions());
+        let leaves = || {
+            children
+                .iter()
+                .copied()
+                .filter(|&c| self.plan.get(c).as_leaf)
         };
+        for c in leaves() {
+            self.for_each_prim(c, |id| prefetch(indices, id as usize));
+        }
+        for c in leaves() {
+            self.for_each_prim(c, |id| {
+                for &v in &indices[id as usize] {
+                    prefetch(positions, v as usize);
+                }
+            });
+        }
+    }
+
+    /// Calls `f` with each primitive of the binary subtree at `binary` (a leaf of the wide tree), in
+    /// BVH order (left subtree first).
+    #[inline(always)]
+    fn for_each_prim(&self, binary: usize, mut f: impl FnMut(u32)) {
+        let (nodes, ids) = (self.bvh.nodes(), self.bvh.prim_indices());
         // An interior wide leaf holds at most `MAX_LEAF_BLOCKS * P` triangles (`P <= 8`), so fewer
         // binary nodes than that wait on the stack at any time.
         let mut stack = [0usize; MAX_LEAF_BLOCKS * 8];
@@ -290,15 +326,12 @@ impl<const W: usize, const P: usize> Collapser<'_, W, P> {
             if n.is_leaf() {
                 ids[n.first as usize..(n.first + n.count) as usize]
                     .iter()
-                    .for_each(|&id| push(id));
+                    .for_each(|&id| f(id));
             } else {
                 stack[depth] = n.first as usize + 1;
                 stack[depth + 1] = n.first as usize;
                 depth += 2;
             }
-        }
-        if lanes > 0 {
-            out[next] = TriPacket::pack(&lane_buf[..lanes]);
         }
     }
 
