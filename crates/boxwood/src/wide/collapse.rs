@@ -207,10 +207,14 @@ fn plan_subtree<const W: usize, const P: usize>(plan: &Plan, bvh: &Bvh, root: us
         if n.is_leaf() || children_done {
             decide::<W, P>(plan, bvh, i);
         } else {
+            // The left child pops first: its subtree follows the children pair in memory and the
+            // right one's follows it, so the walk reads the nodes forwards (right first, it jumped
+            // back and forth between subtrees, and most of the plan's time was spent waiting for
+            // nodes).
             stack.extend([
                 (i, true),
-                (n.first as usize, false),
                 (n.first as usize + 1, false),
+                (n.first as usize, false),
             ]);
         }
     }
