@@ -351,8 +351,8 @@ impl Sweep<'_> {
     /// The parent of neighbours `left` and `right`: a leaf if the SAH says so, else interior with both
     /// written as records.
     ///
-    /// Without branches, as the SAH's choice is unpredictable: the two records are written either
-    /// way (a leaf's, past the kept records, are overwritten later), and the parent's fields are chosen.
+    /// The two records are written whatever the SAH chooses (a leaf's, past the kept records, are
+    /// overwritten later), so its unpredictable choice only selects the parent's fields.
     #[inline(always)]
     fn merge(&self, left: &Open, right: &Open, records: &mut [Node], written: &mut usize) -> Open {
         let (lo, hi) = (left.lo.min(right.lo), left.hi.max(right.hi));
