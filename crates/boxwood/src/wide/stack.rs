@@ -166,6 +166,26 @@ mod tests {
         }
     }
 
+    #[test]
+    fn a_deep_tree_gets_a_heap_buffer_that_holds_every_entry() {
+        for needed in [1, INLINE, INLINE + 1, 10 * INLINE] {
+            let mut inline = [const { MaybeUninit::<(u64, f32)>::uninit() }; INLINE];
+            let mut heap = Vec::new();
+            let buffer = stack_buffer(needed, &mut inline, &mut heap);
+            assert!(buffer.len() >= needed);
+            let mut stack = WideStack::over(buffer);
+            for i in 0..needed {
+                // SAFETY: the buffer holds `needed` entries.
+                unsafe { stack.push((i as u64, i as f32)) };
+            }
+            for i in (0..needed).rev() {
+                assert_eq!(stack.pop(), Some((i as u64, i as f32)));
+            }
+            assert_eq!(stack.pop(), None);
+            assert_eq!(heap.len(), if needed > INLINE { needed } else { 0 });
+        }
+    }
+
     /// The entries of `lanes` (distances `t`) pushed by `push_nearest_last` onto a stack of `needed`
     /// entries holding one already, then popped: their nodes, and the one below them.
     fn popped_from(needed: usize, t: [f32; 8], lanes: u32) -> Vec<u32> {
