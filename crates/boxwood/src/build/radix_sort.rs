@@ -388,6 +388,8 @@ mod tests {
             check((0..n).map(|_| s.next_u64() % 7).collect());
             check((0..n).map(|_| (s.next_u64() % 5) << 40).collect());
             check(vec![42; n]);
+            // 48 varying bits: at 2^16 codes, one packed word of exactly 64 bits.
+            check((0..n).map(|_| s.next_u64() >> 16).collect());
             // Runs longer than `PACKED_MAX` that differ only in their low bits.
             check(
                 (0..n)
