@@ -43,7 +43,7 @@ pub(crate) struct Collapsed<const W: usize, const P: usize> {
 }
 
 /// What the plan decided for one binary node.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct Decision {
     /// SAH cost of the wide subtree (or leaf) made from it.
     cost: f32,
@@ -250,13 +250,20 @@ impl<const W: usize, const P: usize> Collapser<'_, W, P> {
         first_block: u32,
     ) -> (WideNode<W>, [usize; W], usize, usize) {
         let (children, len) = self.plan.children::<W>(self.bvh, binary);
-        self.prefetch_leaves(&children[..len]);
+        let mut decisions = [Decision::default(); W];
+        let mut leaves = [0usize; W];
+        let mut leaf_count = 0;
+        for (&c, d) in children[..len].iter().zip(&mut decisions) {
+            *d = self.plan.get(c);
+            leaves[leaf_count] = c;
+            leaf_count += usize::from(d.as_leaf);
+        }
+        self.prefetch_leaves(&leaves[..leaf_count]);
         let mut node = WideNode::empty();
         let mut interior = [0usize; W];
         let (mut interior_len, mut used) = (0, 0);
-        for (lane, &c) in children[..len].iter().enumerate() {
+        for (lane, (&c, d)) in children[..len].iter().zip(&decisions).enumerate() {
             let bounds = self.bvh.nodes()[c].bounds();
-            let d = self.plan.get(c);
             if d.as_leaf {
                 let count = d.blocks as usize;
                 self.pack_leaf(c, &mut blocks[used..used + count]);
@@ -289,23 +296,17 @@ impl<const W: usize, const P: usize> Collapser<'_, W, P> {
         }
     }
 
-    /// Asks for what packing the leaves among `children` (a wide node's) reads from the mesh: the
+    /// Asks for what packing the wide leaves `leaves` (binary nodes) reads from the mesh: the
     /// triangles lie in tree order, scattered over the mesh, and a profile of the collapse had a third
     /// of `pack_leaf`'s samples on the load of a triangle's vertex indices. So all the leaves'
     /// indices are asked for at once, then (once they arrive) their vertices, rather than one
     /// triangle's chain of loads at a time.
-    fn prefetch_leaves(&self, children: &[usize]) {
+    fn prefetch_leaves(&self, leaves: &[usize]) {
         let (indices, positions) = (self.mesh.indices(), self.mesh.positions());
-        let leaves = || {
-            children
-                .iter()
-                .copied()
-                .filter(|&c| self.plan.get(c).as_leaf)
-        };
-        for c in leaves() {
+        for &c in leaves {
             self.for_each_prim(c, |id| prefetch(indices, id as usize));
         }
-        for c in leaves() {
+        for &c in leaves {
             self.for_each_prim(c, |id| {
                 for &v in &indices[id as usize] {
                     prefetch(positions, v as usize);
